@@ -1,0 +1,33 @@
+# Set-up on a machine with no ROS: `make demo` runs the main job on the built-in example arm,
+# `make test` runs the tests. Both create the venv (.venv) from nothing on first use.
+
+VENV ?= .venv
+BIN := $(VENV)/bin
+# the first interpreter that is CPython 3.12 or 3.11 (the ROS 2 Jazzy wheels exist for those)
+PYTHON ?= $(shell for candidate in python3.12 python3.11 python3 \
+	$(wildcard /root/.pyenv/versions/3.12*/bin/python3) $(wildcard /root/.pyenv/versions/3.11*/bin/python3); do \
+	$$candidate -c 'import sys; sys.exit(sys.version_info[:2] not in ((3, 11), (3, 12)))' \
+	2>/dev/null && { echo $$candidate; break; }; done)
+
+.PHONY: venv demo test bench clean
+
+venv: $(VENV)/.installed
+
+$(VENV)/.installed: requirements.txt setup.py package.xml
+	@test -n "$(PYTHON)" || { echo 'error: need CPython 3.11 or 3.12 (set PYTHON=...)' >&2; exit 2; }
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --disable-pip-version-check -q -r requirements.txt
+	$(BIN)/pip install --disable-pip-version-check -q --no-deps -e .
+	touch $@
+
+demo: venv
+	$(BIN)/spring_balance report config/default.yaml
+
+test: venv
+	$(BIN)/python -m pytest
+
+bench: venv
+	for script in bench/bench_*.py; do $(BIN)/python $$script || exit 1; done
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info

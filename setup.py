@@ -1,0 +1,46 @@
+"""Setup for the spring_balance_ros ament_python package."""
+
+from __future__ import annotations
+
+from glob import glob
+from pathlib import Path
+import re
+
+from setuptools import find_packages, setup
+
+PACKAGE_NAME = 'spring_balance_ros'
+HERE = Path(__file__).resolve().parent
+
+
+def read_version() -> str:
+    """Return the version from package.xml, the one source of truth."""
+    match = re.search(r'<version>([^<]+)</version>', (HERE / 'package.xml').read_text())
+    if match is None:
+        raise RuntimeError('package.xml has no <version>')
+    return match.group(1).strip()
+
+
+setup(
+    name=PACKAGE_NAME,
+    version=read_version(),
+    packages=find_packages(exclude=['test', 'test.*', 'bench']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE_NAME}']),
+        (f'share/{PACKAGE_NAME}', ['package.xml']),
+        (f'share/{PACKAGE_NAME}/config', sorted(glob('config/*.yaml') + glob('config/*.urdf'))),
+        (f'share/{PACKAGE_NAME}/launch', sorted(glob('launch/*.launch.py'))),
+    ],
+    install_requires=['setuptools', 'numpy', 'scipy', 'pyyaml', 'pin', 'rosbags', 'matplotlib'],
+    zip_safe=True,
+    maintainer='spring_balance_ros maintainers',
+    maintainer_email='maintainers@users.noreply.springbalanceros.example',
+    description='Static balance analysis and design for spring-balanced robots.',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'spring_balance_node = spring_balance_ros.node.main:main',
+            'spring_balance = spring_balance_ros.cli.main:main',
+        ],
+    },
+)

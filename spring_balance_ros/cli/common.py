@@ -1,0 +1,42 @@
+"""Argument helpers shared by the subcommands."""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+from spring_balance_ros.core.errors import SpringBalanceError
+
+
+class InputError(SpringBalanceError):
+    """A command-line value is malformed (exit status 2)."""
+
+
+def parse_numbers(text: str, *, option: str, count: int | None = None) -> list[float]:
+    """Parse ``'1,2,3'`` (commas or spaces) into finite floats, or InputError naming ``option``."""
+    parts = [part for part in text.replace(',', ' ').split() if part]
+    try:
+        values = [float(part) for part in parts]
+    except ValueError as err:
+        raise InputError(f'{option}: expected numbers separated by commas, got {text!r}') from err
+    if not all(math.isfinite(value) for value in values):
+        raise InputError(f'{option}: values must be finite, got {text!r}')
+    if count is not None and len(values) != count:
+        raise InputError(f'{option}: expected {count} values, got {len(values)} in {text!r}')
+    return values
+
+
+def format_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
+    """A plain text table, numbers right-aligned to 4 significant decimals."""
+    def cell(value: object) -> str:
+        if isinstance(value, float):
+            return 'n/a' if math.isnan(value) else f'{value:.4g}' if abs(value) >= 1e4 else (
+                f'{value:.4f}')
+        return str(value)
+    table = [list(header)] + [[cell(value) for value in row] for row in rows]
+    widths = [max(len(row[column]) for row in table) for column in range(len(header))]
+    lines = ['  '.join(text.ljust(width) if column == 0 else text.rjust(width)
+                       for column, (text, width) in enumerate(zip(row, widths)))
+             for row in table]
+    lines.insert(1, '  '.join('-' * width for width in widths))
+    return '\n'.join(lines)

@@ -1,0 +1,106 @@
+"""Entry point of the ``spring_balance`` command line.
+
+Every subcommand lives in its own module of this package and exposes:
+
+``COMMAND``, ``HELP``
+    The subcommand's name and one-line help.
+``add_arguments(parser)``
+    Adds the subcommand's options to its ``argparse`` parser (``--json`` is added here, for all).
+``run(args) -> dict``
+    Does the work and returns the machine-readable result (what ``--json`` prints).
+``format_text(result) -> str``
+    The readable form printed without ``--json``.
+
+Bad input (``spring_balance_ros.core.errors.SpringBalanceError`` or ``InputError`` from here) exits
+with status 2 and one line on stderr; success exits 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from typing import Any, Sequence
+
+from spring_balance_ros import __version__
+from spring_balance_ros.core.errors import SpringBalanceError
+
+SUBCOMMAND_MODULES = (
+    'spring_balance_ros.cli.report',
+)
+
+EXIT_OK = 0
+EXIT_BAD_INPUT = 2
+
+
+def _json_safe(value: Any) -> Any:
+    """Return ``value`` with numpy types made plain and non-finite floats made ``None``."""
+    if isinstance(value, dict):
+        return {str(key): _json_safe(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_safe(item) for item in value]
+    if hasattr(value, 'tolist'):
+        return _json_safe(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+class OneLineErrorParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line on stderr and exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f'{self.prog}: error: {message} (see --help)\n')
+
+
+def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
+    """Build the top-level parser and return it with the subcommand modules by name."""
+    parser = OneLineErrorParser(
+        prog='spring_balance',
+        description='Static balance analysis and design for spring-balanced robots.',
+    )
+    parser.add_argument('--version', action='version', version=f'%(prog)s {__version__}')
+    subparsers = parser.add_subparsers(dest='command', metavar='COMMAND', required=True,
+                                       parser_class=OneLineErrorParser)
+    modules = {}
+    for module_name in SUBCOMMAND_MODULES:
+        module = importlib.import_module(module_name)
+        subparser = subparsers.add_parser(
+            module.COMMAND, help=module.HELP, description=module.HELP)
+        subparser.add_argument(
+            '--json', action='store_true', help='print a machine-readable result on stdout')
+        module.add_arguments(subparser)
+        modules[module.COMMAND] = module
+    return parser, modules
+
+
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the process exit status."""
+    parser, modules = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as err:  # argparse exits 2 on bad usage already, 0 on --help
+        return int(err.code or 0)
+    module = modules[args.command]
+    try:
+        result = module.run(args)
+    except SpringBalanceError as err:
+        print(f'spring_balance {args.command}: error: {err}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except KeyboardInterrupt:
+        print(f'spring_balance {args.command}: interrupted', file=sys.stderr)
+        return 130
+    if args.json:
+        json.dump(_json_safe(result), sys.stdout, indent=2, allow_nan=False)
+        sys.stdout.write('\n')
+    else:
+        sys.stdout.write(module.format_text(result).rstrip('\n') + '\n')
+    return EXIT_OK
+
+
+if __name__ == '__main__':
+    sys.exit(main())

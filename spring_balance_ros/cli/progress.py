@@ -1,0 +1,47 @@
+"""A progress bar on stderr for long work (drawn only when stderr is a terminal)."""
+
+from __future__ import annotations
+
+import sys
+import time
+from typing import TextIO
+
+BAR_WIDTH = 30
+MIN_INTERVAL_S = 0.1
+
+
+class ProgressBar:
+    """Call with (done, total); draws ``label [#####.....] 52% 1.2 s`` and ends with a newline.
+
+    Parameters
+    ----------
+    label
+        What is being done.
+    stream
+        Where to draw (stderr); nothing is drawn unless it is a terminal or ``force`` is set.
+    """
+
+    def __init__(self, label: str, *, stream: TextIO | None = None, force: bool = False) -> None:
+        self.label = label
+        self.stream = stream or sys.stderr
+        self.enabled = force or self.stream.isatty()
+        self.started = time.monotonic()
+        self.last_draw = 0.0
+        self.finished = False
+
+    def __call__(self, done: int, total: int) -> None:
+        if not self.enabled or self.finished:
+            return
+        now = time.monotonic()
+        complete = total > 0 and done >= total
+        if not complete and now - self.last_draw < MIN_INTERVAL_S:
+            return
+        self.last_draw = now
+        fraction = done / total if total else 1.0
+        filled = int(round(BAR_WIDTH * fraction))
+        self.stream.write(f'\r{self.label} [{"#" * filled}{"." * (BAR_WIDTH - filled)}] '
+                          f'{100 * fraction:3.0f}% {done}/{total} {now - self.started:.1f} s')
+        if complete:
+            self.stream.write('\n')
+            self.finished = True
+        self.stream.flush()

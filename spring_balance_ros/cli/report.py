@@ -1,0 +1,125 @@
+"""``spring_balance report``: the balance of a config over its workspace, and at one pose."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from typing import Any
+
+import numpy as np
+
+from spring_balance_ros.cli.common import format_table, InputError, parse_numbers
+from spring_balance_ros.cli.progress import ProgressBar
+from spring_balance_ros.core.config import load_config
+from spring_balance_ros.core.workspace import DEFAULT_STEP_DEG, summarise_workspace
+
+COMMAND = 'report'
+HELP = 'report the balance, counter-torque and efficiency of a config'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('config', help='YAML config (see the README)')
+    parser.add_argument('--at', metavar='Q',
+                        help='also evaluate at these joint positions (comma separated, in the '
+                             '"joints" order; radians / metres unless --deg)')
+    parser.add_argument('--deg', action='store_true', help='--at angles are in degrees')
+    parser.add_argument('--step', type=float, default=DEFAULT_STEP_DEG, metavar='DEG',
+                        help='workspace grid step in degrees (default: %(default)s)')
+
+
+def _finite_or_none(values: np.ndarray) -> list[float | None]:
+    return [float(value) if math.isfinite(value) else None for value in np.ravel(values)]
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    if not args.step > 0:
+        raise InputError(f'--step must be positive, got {args.step}')
+    config = load_config(args.config)
+    model = config.build_model()
+    summary = summarise_workspace(model, config.workspace_deg, step_deg=args.step,
+                                  progress=ProgressBar('workspace'))
+    result: dict[str, Any] = {
+        'config': str(config.source),
+        'joints': list(model.joint_names),
+        'gravity': list(config.gravity),
+        'payload': None if config.payload is None else {
+            'link': config.payload.link, 'mass': config.payload.mass,
+            'com': list(config.payload.com)},
+        'springs': [spring.to_dict() for spring in model.springs],
+        'peak_counter_torque': model.peak_counter_torque.tolist(),
+        'workspace_configurations': summary.configurations,
+        'efficiency_index': summary.efficiency_index,
+        'max_abs_residual': summary.max_abs_residual.tolist(),
+        'max_abs_residual_at': summary.max_abs_residual_at.tolist(),
+        'max_counter_torque': summary.max_counter_torque.tolist(),
+        'split_excluded': dict(model.split_excluded),
+        'spring_efficiency_undefined': model.spring_efficiency_reasons,
+    }
+    if args.at is not None:
+        q = np.array(parse_numbers(args.at, option='--at', count=len(model.joint_names)))
+        if args.deg:
+            revolute = np.array([joint.kind != 'prismatic'
+                                 for joint in model.robot.actuated_joints])
+            q = np.where(revolute, np.radians(q), q)
+        evaluation = model.evaluate(q)
+        result.update({
+            'at': q.tolist(),
+            'gravity_torque': evaluation.gravity_torque.tolist(),
+            'spring_torque': evaluation.spring_torque.tolist(),
+            'residual_torque': evaluation.residual_torque.tolist(),
+            'balancing_torque': evaluation.balancing_torque.tolist(),
+            'counter_torque': evaluation.counter_torque.tolist(),
+            'joint_efficiency': evaluation.joint_efficiency.tolist(),
+            'system_efficiency': float(evaluation.system_efficiency),
+            'spring_efficiency': _finite_or_none(evaluation.spring_efficiency),
+            'spring_length': evaluation.spring_length.tolist(),
+            'spring_tension': evaluation.spring_tension.tolist(),
+        })
+    return result
+
+
+def format_text(result: dict[str, Any]) -> str:
+    lines = [f'config: {result["config"]}']
+    payload = result['payload']
+    if payload:
+        lines.append(f'payload: {payload["mass"]:g} kg on {payload["link"]} at {payload["com"]}')
+    lines.append('')
+    springs = []
+    for spring in result['springs']:
+        law = spring['law']
+        strength = spring.get('stiffness', spring.get('force', spring.get('charge_pressure')))
+        proximal, distal = spring['proximal'], spring['distal']
+        def where(attachment: dict[str, Any], distance: str, angle: str) -> str:
+            if 'point' in attachment:
+                return f'{attachment["link"]} {attachment["point"]}'
+            return f'{attachment["link"]} {attachment[distance]:g} m @ {attachment[angle]:g} deg'
+        springs.append([spring['name'], law, float(strength),
+                        where(proximal, 'a', 'alpha_deg'), where(distal, 'b', 'beta_deg')])
+    lines.append(format_table(['spring', 'law', 'k / F', 'proximal', 'distal'], springs))
+    lines.append('')
+    header = ['joint', 'peak counter-torque Z (N m)', 'max |residual| (N m)',
+              'max counter-torque (N m)']
+    rows = [[name, z, residual, counter] for name, z, residual, counter in zip(
+        result['joints'], result['peak_counter_torque'], result['max_abs_residual'],
+        result['max_counter_torque'])]
+    if 'at' in result:
+        header += ['q', 'gravity', 'spring', 'residual', 'counter', 'efficiency']
+        for row, values in zip(rows, zip(result['at'], result['gravity_torque'],
+                                         result['spring_torque'], result['residual_torque'],
+                                         result['counter_torque'],
+                                         result['joint_efficiency'])):
+            row.extend(values)
+    lines.append(format_table(header, rows))
+    lines.append('')
+    lines.append(f'workspace grid: {result["workspace_configurations"]} configurations; '
+                 f'efficiency index {result["efficiency_index"]:.4f}')
+    if 'at' in result:
+        efficiencies = ', '.join(
+            f'{name} {"n/a" if value is None else f"{value:.3f}"}'
+            for name, value in zip((spring['name'] for spring in result['springs']),
+                                   result['spring_efficiency']))
+        lines.append(f'at q: system efficiency {result["system_efficiency"]:.4f}; '
+                     f'spring efficiency {efficiencies}')
+    for name, reason in result['split_excluded'].items():
+        lines.append(f'note: {name} left out of the split: {reason}')
+    return '\n'.join(lines)

@@ -1,0 +1,30 @@
+"""The pure-Python core: robot, springs, torques, counter-torque and efficiency.
+
+Imports numpy, Pinocchio, scipy, yaml and the standard library only -- never rclpy or message
+packages (a test enforces it), so scripts and notebooks can use it without ROS::
+
+    from spring_balance_ros.core import load_config
+    model = load_config('config/default.yaml').build_model()
+    evaluation = model.evaluate([0.5, 0.2, -0.3])
+    evaluation.residual_torque
+"""
+
+from __future__ import annotations
+
+from spring_balance_ros.core.attachments import Attachment, Spring
+from spring_balance_ros.core.balance import BalanceModel, BalanceOptions, Evaluation
+from spring_balance_ros.core.config import BalanceConfig, load_config, parse_config
+from spring_balance_ros.core.config import springs_to_yaml
+from spring_balance_ros.core.errors import (
+    AttachmentError, ConfigError, DesignError, JointStateError, ModelError, SpringBalanceError)
+from spring_balance_ros.core.robot import Payload, Robot
+from spring_balance_ros.core.springs import ConstantForce, Linear, Pneumatic, ZeroFreeLength
+from spring_balance_ros.core.workspace import summarise_workspace, workspace_ranges
+
+__all__ = [
+    'Attachment', 'AttachmentError', 'BalanceConfig', 'BalanceModel', 'BalanceOptions',
+    'ConfigError', 'ConstantForce', 'DesignError', 'Evaluation', 'JointStateError', 'Linear',
+    'load_config', 'ModelError', 'parse_config', 'Payload', 'Pneumatic', 'Robot', 'Spring',
+    'SpringBalanceError', 'springs_to_yaml', 'summarise_workspace', 'workspace_ranges',
+    'ZeroFreeLength',
+]

@@ -1,0 +1,387 @@
+"""The YAML config (DESIGN.md section 6): loading with full validation, and writing.
+
+Every problem raises one ``ConfigError`` that names the file, the spring (when in one) and the
+field, e.g. ``arm.yaml: springs[2] (s24): distal.b: must be >= 0, got -0.1``. Unknown keys are
+errors, so a typo is never silently ignored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import math
+import os
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+import yaml
+
+from spring_balance_ros.core.attachments import Attachment, Spring
+from spring_balance_ros.core.balance import BalanceModel, BalanceOptions
+from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
+from spring_balance_ros.core.robot import DEFAULT_GRAVITY, Payload, Robot
+from spring_balance_ros.core.springs import (
+    ConstantForce, LAWS, law_to_dict, Linear, Pneumatic, SpringLaw, ZeroFreeLength)
+
+TOP_LEVEL_KEYS = ('robot', 'workspace', 'payload', 'springs')
+ROBOT_KEYS = ('urdf', 'base_link', 'gravity', 'link_lengths', 'distal_joints', 'tips')
+PAYLOAD_KEYS = ('link', 'mass', 'com')
+LAW_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
+    # law: (required, optional)
+    'zero_free_length': (('stiffness',), ()),
+    'linear': (('stiffness', 'free_length'), ('preload',)),
+    'constant_force': (('force',), ()),
+    'pneumatic': (('area', 'aux_volume', 'charge_pressure', 'reference_length'),
+                  ('polytropic_index', 'acts')),
+}
+ADJUSTABLE_FIELDS = ('a', 'b', 'alpha_deg', 'beta_deg', 'proximal.point', 'distal.point',
+                     'stiffness', 'force', 'free_length', 'preload', 'charge_pressure')
+
+
+@dataclass(frozen=True)
+class BalanceConfig:
+    """A validated config: the robot description, options, payload, workspace and springs.
+
+    Attributes
+    ----------
+    source
+        The config file (or ``'<config>'``), for messages.
+    urdf_path
+        Absolute path of the URDF, or None when the robot comes from ``robot_description``.
+    workspace
+        Joint ranges by joint name, in the joint's units (radians / metres) -- converted from the
+        file's degrees for revolute joints when the model is known (``workspace_ranges``).
+    """
+
+    source: str
+    urdf_path: Path | None
+    base_link: str | None
+    gravity: tuple[float, float, float]
+    options: BalanceOptions
+    payload: Payload | None
+    workspace_deg: Mapping[str, tuple[float, float]]
+    springs: tuple[Spring, ...]
+
+    def build_robot(self, urdf_xml: str | None = None, *, source: str | None = None) -> Robot:
+        """The robot from the configured URDF, or from ``urdf_xml`` (robot_description)."""
+        try:
+            if urdf_xml is not None:
+                return Robot(urdf_xml, source=source or 'robot_description', gravity=self.gravity,
+                             base_link=self.base_link, payload=self.payload)
+            if self.urdf_path is None:
+                raise ConfigError(f'{self.source}: robot.urdf is not set and no robot '
+                                  f'description was given')
+            return Robot.from_urdf_file(self.urdf_path, gravity=self.gravity,
+                                        base_link=self.base_link, payload=self.payload)
+        except ConfigError:
+            raise
+        except SpringBalanceError as err:
+            raise ConfigError(f'{self.source}: robot: {err}') from err
+
+    def build_model(self, urdf_xml: str | None = None, *, source: str | None = None
+                    ) -> BalanceModel:
+        """The balance model; link and joint names are checked against the URDF here."""
+        robot = self.build_robot(urdf_xml, source=source)
+        self._check_names(robot)
+        try:
+            return BalanceModel(robot, self.springs, options=self.options)
+        except SpringBalanceError as err:
+            raise ConfigError(f'{self.source}: springs: {err}') from err
+
+    def _check_names(self, robot: Robot) -> None:
+        links = set(robot.link_names)
+        for index, spring in enumerate(self.springs):
+            for side in ('proximal', 'distal'):
+                link = getattr(spring, side).link
+                if link not in links:
+                    raise ConfigError(
+                        f'{self.source}: springs[{index}] ({spring.name}): {side}: link: unknown '
+                        f'link {link!r} (links: {", ".join(sorted(links))})')
+        for section, names in (('robot.link_lengths', self.options.link_lengths),
+                               ('robot.distal_joints', self.options.distal_joints),
+                               ('robot.tips', self.options.tips)):
+            for link in names:
+                if link not in links:
+                    raise ConfigError(f'{self.source}: {section}: {link}: unknown link {link!r}')
+        if self.payload is not None and self.payload.link not in links:
+            raise ConfigError(
+                f'{self.source}: payload: link: unknown link {self.payload.link!r}')
+        joints = {joint.name: joint for joint in robot.all_joints}
+        for name in self.workspace_deg:
+            if name not in joints:
+                raise ConfigError(f'{self.source}: workspace: {name}: unknown joint {name!r}')
+
+    def with_springs(self, springs: Sequence[Spring]) -> BalanceConfig:
+        return replace(self, springs=tuple(springs))
+
+    def with_payload(self, payload: Payload | None) -> BalanceConfig:
+        return replace(self, payload=payload)
+
+    def to_dict(self, *, relative_to: Path | None = None) -> dict[str, Any]:
+        """The config as a mapping that ``parse_config`` accepts (paths relative to a folder)."""
+        robot: dict[str, Any] = {}
+        if self.urdf_path is not None:
+            urdf = self.urdf_path
+            if relative_to is not None:
+                try:
+                    urdf = Path(_relative(self.urdf_path, relative_to))
+                except ValueError:
+                    pass
+            robot['urdf'] = str(urdf)
+        if self.base_link:
+            robot['base_link'] = self.base_link
+        robot['gravity'] = list(self.gravity)
+        for key in ('link_lengths', 'distal_joints', 'tips'):
+            value = getattr(self.options, key)
+            if value:
+                robot[key] = {name: (list(item) if isinstance(item, (list, tuple)) else item)
+                              for name, item in value.items()}
+        result: dict[str, Any] = {'robot': robot}
+        if self.workspace_deg:
+            result['workspace'] = {name: list(pair) for name, pair in self.workspace_deg.items()}
+        if self.payload is not None:
+            result['payload'] = {'link': self.payload.link, 'mass': self.payload.mass,
+                                 'com': list(self.payload.com)}
+        result['springs'] = [spring.to_dict() for spring in self.springs]
+        return result
+
+    def dump(self, path: str | Path) -> None:
+        """Write the config as YAML to ``path`` (URDF path made relative to it)."""
+        path = Path(path)
+        text = yaml.safe_dump(self.to_dict(relative_to=path.resolve().parent), sort_keys=False)
+        path.write_text(text)
+
+
+def _relative(path: Path, folder: Path) -> str:
+    return os.path.relpath(path, folder)
+
+
+def springs_to_yaml(springs: Sequence[Spring]) -> str:
+    """YAML of a spring list (what the node publishes on ``~/attachments``)."""
+    return yaml.safe_dump({'springs': [spring.to_dict() for spring in springs]}, sort_keys=False)
+
+
+class _Fields:
+    """Reads typed values out of one mapping, naming the file and path in every error."""
+
+    def __init__(self, source: str, where: str, mapping: Any, allowed: Sequence[str]) -> None:
+        self.source = source
+        self.where = where
+        if not isinstance(mapping, Mapping):
+            raise self.error('', f'must be a mapping, got {type(mapping).__name__}')
+        unknown = [key for key in mapping if key not in allowed]
+        if unknown:
+            raise self.error(str(unknown[0]), f'unknown key (allowed: {", ".join(allowed)})')
+        self.mapping = mapping
+
+    def error(self, key: str, message: str) -> ConfigError:
+        where = ': '.join(part for part in (self.where, key) if part)
+        return ConfigError(f'{self.source}: {where}: {message}')
+
+    def has(self, key: str) -> bool:
+        return key in self.mapping
+
+    def number(self, key: str, *, default: float | None = None, minimum: float | None = None,
+               positive: bool = False) -> float:
+        if key not in self.mapping:
+            if default is None:
+                raise self.error(key, 'missing')
+            return default
+        value = self.mapping[key]
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            hint = ''
+            if isinstance(value, str):
+                try:
+                    float(value)
+                    hint = (' (YAML read it as text: write exponents with a sign and a dot, '
+                            'e.g. 4.0e+5)')
+                except ValueError:
+                    pass
+            raise self.error(key, f'must be a number, got {value!r}{hint}')
+        value = float(value)
+        if not math.isfinite(value):
+            raise self.error(key, f'must be finite, got {value!r}')
+        if positive and value <= 0.0:
+            raise self.error(key, f'must be positive, got {value:g}')
+        if minimum is not None and value < minimum:
+            raise self.error(key, f'must be >= {minimum:g}, got {value:g}')
+        return value
+
+    def string(self, key: str, *, default: str | None = None,
+               choices: Sequence[str] | None = None) -> str:
+        if key not in self.mapping:
+            if default is None:
+                raise self.error(key, 'missing')
+            return default
+        value = self.mapping[key]
+        if not isinstance(value, str) or not value:
+            raise self.error(key, f'must be a non-empty string, got {value!r}')
+        if choices is not None and value not in choices:
+            raise self.error(key, f'must be one of {", ".join(choices)}, got {value!r}')
+        return value
+
+    def vector(self, key: str, *, length: int = 3) -> tuple[float, ...]:
+        value = self.mapping[key]
+        if (not isinstance(value, (list, tuple)) or len(value) != length
+                or any(isinstance(item, bool) or not isinstance(item, (int, float))
+                       for item in value)):
+            raise self.error(key, f'must be a list of {length} numbers, got {value!r}')
+        if not all(math.isfinite(float(item)) for item in value):
+            raise self.error(key, f'must be finite, got {value!r}')
+        return tuple(float(item) for item in value)
+
+
+def _name_map(source: str, where: str, raw: Any) -> _Fields:
+    """Fields of a mapping keyed by user names (links, joints); absent means empty."""
+    raw = {} if raw is None else raw
+    return _Fields(source, where, raw, list(raw) if isinstance(raw, Mapping) else [])
+
+
+def _parse_attachment(source: str, where: str, raw: Any, side: str) -> Attachment:
+    distance, angle = ('a', 'alpha_deg') if side == 'proximal' else ('b', 'beta_deg')
+    fields = _Fields(source, where, raw, ('link', 'point', distance, angle))
+    link = fields.string('link')
+    if fields.has('point'):
+        if fields.has(distance) or fields.has(angle):
+            raise fields.error('point', f'give either point or {distance}/{angle}, not both')
+        return Attachment(link, point=fields.vector('point'))  # type: ignore[arg-type]
+    if not fields.has(distance):
+        raise fields.error(distance, 'missing (or give point: [x, y, z])')
+    return Attachment(link, distance=fields.number(distance, minimum=0.0),
+                      angle_deg=fields.number(angle, default=0.0))
+
+
+def _parse_law(fields: _Fields, law: str) -> SpringLaw:
+    if law == 'zero_free_length':
+        return ZeroFreeLength(fields.number('stiffness', positive=True))
+    if law == 'linear':
+        return Linear(fields.number('stiffness', positive=True),
+                      fields.number('free_length', minimum=0.0),
+                      fields.number('preload', default=0.0))
+    if law == 'constant_force':
+        return ConstantForce(fields.number('force'))
+    return Pneumatic(
+        area=fields.number('area', positive=True),
+        aux_volume=fields.number('aux_volume', positive=True),
+        charge_pressure=fields.number('charge_pressure', positive=True),
+        reference_length=fields.number('reference_length', minimum=0.0),
+        polytropic_index=fields.number('polytropic_index', default=1.0, positive=True),
+        acts=fields.string('acts', default='push', choices=('push', 'pull')),
+    )
+
+
+def _parse_spring(source: str, index: int, raw: Any) -> Spring:
+    name = raw.get('name') if isinstance(raw, Mapping) else None
+    where = f'springs[{index}]' + (f' ({name})' if isinstance(name, str) else '')
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f'{source}: {where}: must be a mapping, got {type(raw).__name__}')
+    law_name = raw.get('law', 'zero_free_length')
+    if law_name not in LAW_FIELDS:
+        raise ConfigError(f'{source}: {where}: law: must be one of {", ".join(LAW_FIELDS)}, '
+                          f'got {law_name!r}')
+    required, optional = LAW_FIELDS[law_name]
+    fields = _Fields(source, where, raw,
+                     ('name', 'law', 'proximal', 'distal', 'adjustable') + required + optional)
+    spring_name = fields.string('name')
+    for side in ('proximal', 'distal'):
+        if not fields.has(side):
+            raise fields.error(side, 'missing')
+    law = _parse_law(fields, law_name)
+    proximal = _parse_attachment(source, f'{where}.proximal', raw['proximal'], 'proximal')
+    distal = _parse_attachment(source, f'{where}.distal', raw['distal'], 'distal')
+    adjustable = raw.get('adjustable', [])
+    if not isinstance(adjustable, list) or not all(isinstance(item, str) for item in adjustable):
+        raise fields.error('adjustable', f'must be a list of field names, got {adjustable!r}')
+    for item in adjustable:
+        if item not in ADJUSTABLE_FIELDS:
+            raise fields.error('adjustable', f'unknown field {item!r} '
+                               f'(allowed: {", ".join(ADJUSTABLE_FIELDS)})')
+        if item in ('a', 'alpha_deg') and not proximal.planar or (
+                item in ('b', 'beta_deg') and not distal.planar):
+            raise fields.error('adjustable', f'{item!r} needs a planar attachment, not a point')
+    return Spring(spring_name, law, proximal, distal, tuple(adjustable))
+
+
+def parse_config(raw: Any, *, source: str = '<config>', base_dir: Path | None = None
+                 ) -> BalanceConfig:
+    """Validate a config mapping (as read from YAML); ``base_dir`` resolves ``robot.urdf``."""
+    top = _Fields(source, '', raw, TOP_LEVEL_KEYS)
+    robot_fields = _Fields(source, 'robot', raw.get('robot') or {}, ROBOT_KEYS)
+    urdf_path = None
+    if robot_fields.has('urdf'):
+        urdf_path = Path(robot_fields.string('urdf'))
+        if not urdf_path.is_absolute():
+            urdf_path = (base_dir or Path.cwd()) / urdf_path
+        if not urdf_path.is_file():
+            raise robot_fields.error('urdf', f'file not found: {urdf_path}')
+    base_link = robot_fields.string('base_link') if robot_fields.has('base_link') else None
+    gravity = (robot_fields.vector('gravity') if robot_fields.has('gravity')
+               else DEFAULT_GRAVITY)
+    if math.hypot(*gravity) == 0.0:
+        raise robot_fields.error('gravity', 'must not be zero')
+    robot_raw = robot_fields.mapping
+    lengths = _name_map(source, 'robot.link_lengths', robot_raw.get('link_lengths'))
+    link_lengths = {str(name): lengths.number(name, positive=True) for name in lengths.mapping}
+    distal = _name_map(source, 'robot.distal_joints', robot_raw.get('distal_joints'))
+    distal_joints = {str(name): distal.string(name) for name in distal.mapping}
+    tips_fields = _name_map(source, 'robot.tips', robot_raw.get('tips'))
+    tips = {str(name): tips_fields.vector(name) for name in tips_fields.mapping}
+
+    workspace: dict[str, tuple[float, float]] = {}
+    ranges = _name_map(source, 'workspace', raw.get('workspace'))
+    for name in ranges.mapping:
+        low, high = ranges.vector(name, length=2)
+        if not low < high:
+            raise ranges.error(str(name), f'must be [low, high] with low < high, got {[low, high]}')
+        workspace[str(name)] = (low, high)
+
+    payload = None
+    if raw.get('payload') is not None:
+        payload_fields = _Fields(source, 'payload', raw['payload'], PAYLOAD_KEYS)
+        payload = Payload(
+            link=payload_fields.string('link'),
+            mass=payload_fields.number('mass', default=0.0, minimum=0.0),
+            com=(payload_fields.vector('com') if payload_fields.has('com')
+                 else (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
+        )
+
+    springs_raw = raw.get('springs')
+    if springs_raw is None:
+        raise top.error('springs', 'missing (a list of springs; [] for none)')
+    if not isinstance(springs_raw, list):
+        raise top.error('springs', f'must be a list, got {type(springs_raw).__name__}')
+    springs = tuple(_parse_spring(source, index, item) for index, item in enumerate(springs_raw))
+    names = [spring.name for spring in springs]
+    for index, name in enumerate(names):
+        if names.index(name) != index:
+            raise ConfigError(f'{source}: springs[{index}] ({name}): name: duplicate spring name')
+    return BalanceConfig(
+        source=source,
+        urdf_path=urdf_path.resolve() if urdf_path is not None else None,
+        base_link=base_link,
+        gravity=gravity,  # type: ignore[arg-type]
+        options=BalanceOptions(link_lengths=link_lengths, distal_joints=distal_joints,
+                               tips=tips),
+        payload=payload,
+        workspace_deg=workspace,
+        springs=springs,
+    )
+
+
+def load_config(path: str | Path) -> BalanceConfig:
+    """Read and validate a YAML config file."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ConfigError(f'{path}: cannot read config: {err.strerror}') from err
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        raise ConfigError(f'{path}: not valid YAML: {err}') from err
+    if raw is None:
+        raise ConfigError(f'{path}: the file is empty')
+    return parse_config(raw, source=str(path), base_dir=path.resolve().parent)
+
+
+__all__ = ['BalanceConfig', 'load_config', 'parse_config', 'springs_to_yaml', 'law_to_dict',
+           'LAWS']

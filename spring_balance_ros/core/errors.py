@@ -1,0 +1,31 @@
+"""Domain exceptions of spring_balance_ros; every error the package raises on bad input is one."""
+
+from __future__ import annotations
+
+
+class SpringBalanceError(Exception):
+    """Base of every error spring_balance_ros raises on bad input or an impossible request."""
+
+
+class ConfigError(SpringBalanceError):
+    """A config file (or mapping) is malformed; the message names the file, the spring, the field."""
+
+
+class ModelError(SpringBalanceError):
+    """A robot description cannot be modelled (unparsable URDF, floating base, unknown link)."""
+
+
+class JointStateError(SpringBalanceError):
+    """Joint positions cannot be mapped onto the model (missing joint, length mismatch, NaN)."""
+
+
+class AttachmentError(SpringBalanceError):
+    """A spring attachment is impossible (planar parameters on a non-planar chain, bad links)."""
+
+
+class DesignError(SpringBalanceError):
+    """A design problem has no solution within its bounds (the best found is in ``best``)."""
+
+    def __init__(self, message: str, *, best: object = None) -> None:
+        super().__init__(message)
+        self.best = best

@@ -1,0 +1,217 @@
+"""The split of zero-free-length spring torque into pair terms (DESIGN.md section 4).
+
+Walk from P to D along the spring's path of bodies b_0 .. b_m: L = sum_t w_t with every w_t fixed
+in body b_t (w_0 = o_1 - P, w_t = o_{t+1} - o_t, w_m = D - o_m, o_t the origin of b_t's joint).
+Then
+
+    U_s = 1/2 k sum_t abs(w_t)^2 + k sum_{t<t'} w_t . w_t'
+
+and pair (t, t') turns only with the joints between b_t and b_t'; at such a revolute joint n (unit
+world axis z_n) its spring torque is ``k z_n . (w_t x w_t')``. Pairs whose t is the ground (b_0 is
+body 0) balance gravity; pairs between two moving bodies are internal counter-torque.
+
+``SplitPlan`` is the index bookkeeping: which points make each segment, which segments make each
+pair, which joints a pair spans, and each pair's normalisation ``r_t r_t'`` (pseudo-stiffness).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from spring_balance_ros.core.attachments import ResolvedSpring
+from spring_balance_ros.core.robot import Robot
+from spring_balance_ros.core.springs import ZeroFreeLength
+
+REFERENCE_LENGTH = 1.0  # r of the ground link in pseudo-stiffness, m (second paper: r_1 = 1 m)
+
+# Spring-efficiency classes (second paper eq. 18-22); anything else has no defined efficiency.
+MONO_ARTICULATED = 'mono_articulated'
+GROUND_CONNECTED = 'ground_connected'
+PLANAR_00 = 'planar_0_0'
+PLANAR_180_180 = 'planar_180_180'
+
+
+@dataclass(frozen=True)
+class SplitPlan:
+    """Index arrays that turn world points into pair terms for every split spring.
+
+    Point indices address ``concat(body origins (B), proximal points (S), distal points (S))``.
+
+    Attributes
+    ----------
+    segment_start, segment_end
+        Point indices of each segment w (``w = point[end] - point[start]``).
+    pair_first, pair_second
+        Segment indices of each pair (first nearer the base).
+    pair_stiffness, pair_normaliser
+        k of the pair's spring, and r_t r_t'.
+    pair_spring
+        Spring index of each pair.
+    pair_ground
+        Whether the pair's first segment lies on the ground.
+    pair_span
+        ``(P, nv)``: 1 where the pair's torque acts on that model joint.
+    efficiency_x, efficiency_y
+        ``(P, S)`` masks of the balancing (x) and balanced (y) pairs of each spring.
+    """
+
+    segment_start: np.ndarray
+    segment_end: np.ndarray
+    pair_first: np.ndarray
+    pair_second: np.ndarray
+    pair_stiffness: np.ndarray
+    pair_normaliser: np.ndarray
+    pair_spring: np.ndarray
+    pair_ground: np.ndarray
+    pair_span: np.ndarray
+    efficiency_x: np.ndarray
+    efficiency_y: np.ndarray
+    excluded: Mapping[str, str]
+    efficiency_class: Mapping[str, str]
+
+    @property
+    def pair_count(self) -> int:
+        return int(self.pair_first.shape[0])
+
+
+def _classify(resolved: ResolvedSpring) -> tuple[str | None, str]:
+    """Spring-efficiency class and, when undefined, the reason."""
+    spring = resolved.spring
+    if len(resolved.path) == 2:
+        return MONO_ARTICULATED, ''
+    if resolved.path[0] == 0:
+        return GROUND_CONNECTED, ''
+    angles = (spring.proximal.angle_deg, spring.distal.angle_deg)
+    if spring.proximal.planar and spring.distal.planar:
+        alpha, beta = (float(np.mod(angle, 360.0)) for angle in angles)
+        if np.isclose(alpha, 0.0) and np.isclose(beta, 0.0):
+            return PLANAR_00, ''
+        if np.isclose(alpha, 180.0) and np.isclose(beta, 180.0):
+            return PLANAR_180_180, ''
+        return None, (f'spring efficiency is defined for ground-connected, mono-articulated, '
+                      f'(0, 0) and (180, 180) springs; {spring.name} is ({alpha:g}, {beta:g})')
+    return None, (f'spring efficiency of a multi-articulated spring between moving links needs '
+                  f'planar (0, 0) or (180, 180) attachments; {spring.name} uses 3-D points')
+
+
+def link_lengths(
+    robot: Robot,
+    resolved: Sequence[ResolvedSpring],
+    neutral_origins: np.ndarray,
+    configured: Mapping[str, float],
+) -> dict[int, float]:
+    """Length r_t of every body on a split spring's path (pseudo-stiffness normalisation).
+
+    Ground: the reference length (1 m). A configured ``robot.link_lengths`` entry wins; else
+    the distance between the body's joint and its one child joint; else, for a terminal link,
+    twice its centre-of-mass distance.
+    """
+    by_body: dict[int, float] = {0: REFERENCE_LENGTH}
+    for link, length in configured.items():
+        body, _ = robot.link_body(link)
+        by_body[body] = float(length)
+    tree = robot.tree
+    for spring in resolved:
+        for body in spring.path:
+            if body in by_body:
+                continue
+            children = [child for child in range(1, tree.body_count) if tree.parents[child] == body]
+            if len(children) == 1:
+                length = float(np.linalg.norm(
+                    neutral_origins[children[0]] - neutral_origins[body]))
+            elif not children:
+                length = 2.0 * float(np.linalg.norm(robot.body_com(body)))
+            else:
+                length = 0.0
+            if length <= 0.0:
+                raise ValueError(
+                    f'cannot infer the length of body {robot.model.names[body]!r} for '
+                    f'pseudo-stiffness; set robot.link_lengths')
+            by_body[body] = length
+    return by_body
+
+
+def build_split_plan(
+    robot: Robot,
+    resolved: Sequence[ResolvedSpring],
+    lengths: Mapping[int, float],
+) -> SplitPlan:
+    """Pair terms of every zero-free-length spring whose path has only revolute joints."""
+    body_count = robot.tree.body_count
+    spring_count = len(resolved)
+    nv = robot.model.nv
+    segment_start, segment_end = [], []
+    # (first segment, second segment, k, r r', spring, ground, spanned joints, x, y)
+    pairs: list[tuple[int, int, float, float, int, bool, list[int], bool, bool]] = []
+    excluded: dict[str, str] = {}
+    classes: dict[str, str] = {}
+    for index, item in enumerate(resolved):
+        spring = item.spring
+        if not isinstance(spring.law, ZeroFreeLength):
+            excluded[spring.name] = f'{spring.law.law} spring: the split applies to ZFL springs'
+            continue
+        prismatic = [robot.model.names[body] for body in item.path[1:]
+                     if robot.tree.prismatic[body]]
+        if prismatic:
+            excluded[spring.name] = (
+                f'prismatic joint {prismatic[0]} on the spring path: the split is undefined')
+            continue
+        spring_class, reason = _classify(item)
+        classes[spring.name] = spring_class or reason
+        path = item.path
+        last = len(path) - 1
+        first_segment = len(segment_start)
+        # points: body origins 0..B-1, proximal B + s, distal B + S + s
+        for position, body in enumerate(path):
+            start = body_count + index if position == 0 else body
+            end = body_count + spring_count + index if position == last else path[position + 1]
+            segment_start.append(start)
+            segment_end.append(end)
+        for first in range(last + 1):
+            for second in range(first + 1, last + 1):
+                spanned = [robot.tree.velocity_index[body] for body in path[first + 1:second + 1]]
+                ground = first == 0 and path[0] == 0
+                if spring_class == GROUND_CONNECTED:
+                    balancing = ground
+                elif spring_class == PLANAR_00:
+                    balancing = first == 0
+                elif spring_class == PLANAR_180_180:
+                    balancing = second == last
+                else:
+                    balancing = True
+                defined = spring_class is not None
+                pairs.append((
+                    first_segment + first, first_segment + second,
+                    spring.law.stiffness, lengths[path[first]] * lengths[path[second]],
+                    index, ground, spanned, defined and balancing, defined and not balancing,
+                ))
+    pair_count = len(pairs)
+    span = np.zeros((pair_count, nv))
+    efficiency_x = np.zeros((pair_count, spring_count))
+    efficiency_y = np.zeros((pair_count, spring_count))
+    for row, pair in enumerate(pairs):
+        span[row, pair[6]] = 1.0
+        efficiency_x[row, pair[4]] = float(pair[7])
+        efficiency_y[row, pair[4]] = float(pair[8])
+
+    def column(position: int, dtype: type) -> np.ndarray:
+        return np.array([pair[position] for pair in pairs], dtype=dtype)
+
+    return SplitPlan(
+        segment_start=np.array(segment_start, dtype=np.intp),
+        segment_end=np.array(segment_end, dtype=np.intp),
+        pair_first=column(0, np.intp),
+        pair_second=column(1, np.intp),
+        pair_stiffness=column(2, float),
+        pair_normaliser=column(3, float),
+        pair_spring=column(4, np.intp),
+        pair_ground=column(5, bool),
+        pair_span=span,
+        efficiency_x=efficiency_x,
+        efficiency_y=efficiency_y,
+        excluded=excluded,
+        efficiency_class=classes,
+    )

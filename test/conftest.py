@@ -1,0 +1,55 @@
+"""Shared fixtures: the shipped configs and small URDFs written for the tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from spring_balance_ros.core import load_config
+
+REPO = Path(__file__).resolve().parent.parent
+CONFIG_DIR = REPO / 'config'
+
+
+def link_xml(name: str, mass: float, com: tuple[float, float, float]) -> str:
+    """A URDF link with a point-like inertia at ``com``."""
+    x, y, z = com
+    return (f'<link name="{name}"><inertial><origin xyz="{x} {y} {z}"/><mass value="{mass}"/>'
+            f'<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.03"/></inertial>'
+            f'</link>')
+
+
+def joint_xml(name: str, parent: str, child: str, *, kind: str = 'revolute',
+              origin: tuple[float, float, float] = (0, 0, 0),
+              axis: tuple[float, float, float] = (0, -1, 0), extra: str = '') -> str:
+    """A URDF joint; revolute and prismatic ones get generous limits."""
+    limit = ('' if kind in ('fixed', 'continuous')
+             else '<limit lower="-3" upper="3" effort="100" velocity="1"/>')
+    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="{origin[0]} {origin[1]} {origin[2]}"/>'
+            f'<axis xyz="{axis[0]} {axis[1]} {axis[2]}"/>{limit}{extra}</joint>')
+
+
+def robot_xml(*parts: str, name: str = 'test_robot') -> str:
+    return f'<?xml version="1.0"?><robot name="{name}">{"".join(parts)}</robot>'
+
+
+@pytest.fixture(scope='session')
+def default_config():
+    return load_config(CONFIG_DIR / 'default.yaml')
+
+
+@pytest.fixture(scope='session')
+def default_model(default_config):
+    return default_config.build_model()
+
+
+@pytest.fixture(scope='session')
+def arm7_config():
+    return load_config(CONFIG_DIR / 'arm7.yaml')
+
+
+@pytest.fixture(scope='session')
+def arm7_model(arm7_config):
+    return arm7_config.build_model()

@@ -1,0 +1,76 @@
+"""``spring_balance report``: JSON keys, --at values against the core, exit 2 on bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG_DIR
+
+DEFAULT = str(CONFIG_DIR / 'default.yaml')
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, '-m', 'spring_balance_ros.cli.main', *args],
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_report_json_has_the_interface_keys(default_model):
+    result = run_cli('report', DEFAULT, '--json', '--at', '30,40,-50', '--deg')
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    for key in ('joints', 'peak_counter_torque', 'efficiency_index', 'max_abs_residual',
+                'springs', 'gravity_torque', 'spring_torque', 'residual_torque',
+                'counter_torque', 'joint_efficiency', 'system_efficiency', 'spring_efficiency'):
+        assert key in report, key
+    assert report['joints'] == ['joint1', 'joint2', 'joint3']
+    assert [spring['name'] for spring in report['springs']] == ['s14', 's12', 's24', 's34']
+    assert report['springs'][0]['stiffness'] == 3038.0
+    assert report['springs'][0]['proximal'] == {'link': 'link1', 'a': 0.1, 'alpha_deg': 90.0}
+    evaluation = default_model.evaluate(np.radians([30, 40, -50]))
+    np.testing.assert_allclose(report['residual_torque'], evaluation.residual_torque, atol=1e-12)
+    assert report['efficiency_index'] == pytest.approx(0.5389, abs=5e-4)
+    assert max(report['max_abs_residual']) < 0.5
+
+
+def test_report_text_without_at():
+    result = run_cli('report', DEFAULT)
+    assert result.returncode == 0, result.stderr
+    assert 'efficiency index 0.5389' in result.stdout
+    assert 's34' in result.stdout
+
+
+def test_undefined_spring_efficiency_is_null():
+    result = run_cli('report', str(CONFIG_DIR / 'arm7.yaml'), '--json', '--step', '90',
+                     '--at', '0,0,0,0,0,0,0')
+    assert result.returncode == 0, result.stderr
+    report = json.loads(result.stdout)
+    assert None in report['spring_efficiency']
+    assert 's_link2_link4' in report['split_excluded']
+
+
+@pytest.mark.parametrize('args', [
+    ('report', 'no_such_file.yaml'),
+    ('report', DEFAULT, '--at', '1,2'),
+    ('report', DEFAULT, '--at', 'a,b,c'),
+    ('report', DEFAULT, '--step', '-5'),
+    ('report',),
+])
+def test_bad_input_exits_2_with_one_line(args):
+    result = run_cli(*args)
+    assert result.returncode == 2
+    assert result.stdout == ''
+    assert len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_bad_config_names_the_file(tmp_path):
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text('robot: {urdf: nowhere.urdf}\nsprings: []\n')
+    result = run_cli('report', str(broken), '--json')
+    assert result.returncode == 2
+    assert str(broken) in result.stderr and 'urdf' in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1

@@ -36,7 +36,7 @@ setup(
     maintainer_email='maintainers@users.noreply.springbalanceros.example',
     description='Static balance analysis and design for spring-balanced robots.',
     license='Apache-2.0',
-    tests_require=['pytest'],
+    extras_require={'test': ['pytest']},
     entry_points={
         'console_scripts': [
             'spring_balance_node = spring_balance_ros.node.main:main',

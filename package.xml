@@ -22,7 +22,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- rosbags (bag analysis) has no rosdep key: pip install rosbags (see the README) -->
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
 

@@ -29,6 +29,7 @@ from spring_balance_ros.core.errors import SpringBalanceError
 
 SUBCOMMAND_MODULES = (
     'spring_balance_ros.cli.report',
+    'spring_balance_ros.cli.balancer',
 )
 
 EXIT_OK = 0

@@ -1,24 +1,82 @@
 """Spring laws: tension and stored energy as functions of the spring's length l = abs(L).
 
 Tension is positive when the spring pulls its two points together. Each law is a frozen dataclass
-whose ``tension`` and ``energy`` take arrays of lengths; ``energy`` is the integral of ``tension``
-(``dE/dl = T``), so the spring torque ``-dU_s/dq`` follows from the tension alone.
+whose ``tension``, ``energy`` and ``rate`` take arrays of lengths of any shape; ``energy`` is the
+integral of ``tension`` (``dE/dl = T``), so the spring torque ``-dU_s/dq`` follows from the
+tension alone, and ``rate`` is the local stiffness ``dT/dl``. These are the only models of the
+laws: the config loader, the torque evaluation and the balancers of the third paper
+(``spring_balance_ros.balancers``) all use them.
+
+Fields are checked when a law is built, with the rules of the config loader (DESIGN.md section 6),
+and stored as floats; a bad field raises :class:`SpringLawError`.
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+import math
 from typing import ClassVar, Union
 
 import numpy as np
 
+from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
+
+ACTS = ('push', 'pull')
+"""The ways a pneumatic spring can act on its two points."""
+
+
+class SpringLawError(ConfigError):
+    """A spring law was given a field it cannot work with (not a number, a negative stiffness)."""
+
+
+def check_number(name: str, value: object, *, positive: bool = False,
+                 minimum: float | None = None,
+                 error: type[SpringBalanceError] = SpringLawError) -> float:
+    """Return ``value`` as a float, or raise ``error`` unless it is a finite number in range.
+
+    Parameters
+    ----------
+    name
+        What the value is, for the message (``'linear spring stiffness'``).
+    value
+        The argument.
+    positive
+        Require ``value > 0``.
+    minimum
+        Require ``value >= minimum``.
+    error
+        The exception raised (the balancers pass their own).
+    """
+    try:
+        number = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise error(f'{name} must be a number, got {value!r}') from None
+    if not math.isfinite(number):
+        raise error(f'{name} must be finite, got {number!r}')
+    if positive and number <= 0.0:
+        raise error(f'{name} must be positive, got {number:g}')
+    if minimum is not None and number < minimum:
+        raise error(f'{name} must be >= {minimum:g}, got {number:g}')
+    return number
+
+
+def _check_fields(law: object, **rules: dict[str, object]) -> None:
+    """Check and store (as floats) the named fields of a frozen law dataclass."""
+    kind = type(law).law  # type: ignore[attr-defined]
+    for field, rule in rules.items():
+        value = check_number(f'{kind} spring {field}', getattr(law, field), **rule)  # type: ignore
+        object.__setattr__(law, field, value)
+
 
 @dataclass(frozen=True)
 class ZeroFreeLength:
-    """Zero-free-length spring (the first two papers): T = k l, E = 1/2 k l^2."""
+    """Zero-free-length spring (the first two papers): T = k l, E = 1/2 k l^2, dT/dl = k."""
 
     stiffness: float
     law: ClassVar[str] = 'zero_free_length'
+
+    def __post_init__(self) -> None:
+        _check_fields(self, stiffness={'positive': True})
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         return self.stiffness * length
@@ -26,12 +84,26 @@ class ZeroFreeLength:
     def energy(self, length: np.ndarray) -> np.ndarray:
         return 0.5 * self.stiffness * length**2
 
+    def rate(self, length: np.ndarray) -> np.ndarray:
+        return np.full(np.shape(length), self.stiffness)
+
 
 @dataclass(frozen=True)
 class Linear:
-    """Linear spring with free length L0 and preload F0 (third paper).
+    """Linear spring with free length L0 and preload F0 (third paper, eq. 13).
 
-    T = F0 + k (l - L0),  E = F0 (l - L0) + 1/2 k (l - L0)^2  (zero at the free length).
+    T = F0 + k (l - L0),  E = F0 (l - L0) + 1/2 k (l - L0)^2  (zero at the free length),
+    dT/dl = k. With ``F0 = k L0`` it is a zero-free-length spring; the length at zero tension is
+    ``L0 - F0 / k`` (:attr:`zero_tension_length`).
+
+    Parameters
+    ----------
+    stiffness
+        k (N/m), > 0.
+    free_length
+        L0 (m), >= 0: the length at which the tension is ``preload``.
+    preload
+        F0 (N): the tension at ``free_length``.
     """
 
     stiffness: float
@@ -39,26 +111,47 @@ class Linear:
     preload: float = 0.0
     law: ClassVar[str] = 'linear'
 
+    def __post_init__(self) -> None:
+        _check_fields(self, stiffness={'positive': True}, free_length={'minimum': 0.0},
+                      preload={})
+
+    @property
+    def zero_tension_length(self) -> float:
+        """The length at which the tension is zero, ``L0 - F0 / k`` (0 for a ZFL spring)."""
+        return self.free_length - self.preload / self.stiffness
+
     def tension(self, length: np.ndarray) -> np.ndarray:
-        return self.preload + self.stiffness * (length - self.free_length)
+        return self.preload + self.stiffness * (np.asarray(length, dtype=float) - self.free_length)
 
     def energy(self, length: np.ndarray) -> np.ndarray:
-        stretch = length - self.free_length
+        stretch = np.asarray(length, dtype=float) - self.free_length
         return self.preload * stretch + 0.5 * self.stiffness * stretch**2
+
+    def rate(self, length: np.ndarray) -> np.ndarray:
+        return np.full(np.shape(length), self.stiffness)
 
 
 @dataclass(frozen=True)
 class ConstantForce:
-    """Constant-force spring (pneumatic with a large auxiliary volume): T = F, E = F l."""
+    """Constant-force spring (pneumatic with a large auxiliary volume): T = F, E = F l, dT/dl = 0.
+
+    ``force`` F (N) is negative for a spring that pushes.
+    """
 
     force: float
     law: ClassVar[str] = 'constant_force'
+
+    def __post_init__(self) -> None:
+        _check_fields(self, force={})
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         return np.full_like(np.asarray(length, dtype=float), self.force)
 
     def energy(self, length: np.ndarray) -> np.ndarray:
         return self.force * np.asarray(length, dtype=float)
+
+    def rate(self, length: np.ndarray) -> np.ndarray:
+        return np.zeros(np.shape(length))
 
 
 @dataclass(frozen=True)
@@ -70,11 +163,24 @@ class Pneumatic:
     pressure P0 at x = 0 and polytropic index n (1: the paper's P V = const; 1.4: adiabatic air),
 
         P = P0 (V_aux / V)^n,     magnitude of the force P A,
-        T = -P A (push) or +P A (pull),
+        T = -P A (push) or +P A (pull),      dT/dl = n P A^2 / V (either way),
         E = -int_0^x P A dx = -P0 V_aux ln(V / V_aux)                      (n = 1)
                             = -P0 V_aux^n (V^(1-n) - V_aux^(1-n)) / (1 - n)   (n != 1).
 
-    Strokes that empty the gas volume (V <= 0) give NaN.
+    For n = 1 this is the paper's F = P0 V0 A / (V_aux + x A) with V0 = V_aux. Pressures are gauge
+    pressures (the atmosphere is neglected, as in the paper). Strokes that empty the gas volume
+    (V <= 0) give NaN.
+
+    Parameters
+    ----------
+    area, aux_volume, charge_pressure
+        A (m^2), V_aux (m^3, the gas volume at ``reference_length``), P0 (Pa); all > 0.
+    reference_length
+        l_ref (m), >= 0.
+    polytropic_index
+        n, > 0.
+    acts
+        ``'push'`` (tension < 0) or ``'pull'``.
     """
 
     area: float
@@ -85,27 +191,44 @@ class Pneumatic:
     acts: str = 'push'
     law: ClassVar[str] = 'pneumatic'
 
-    def _volume(self, length: np.ndarray) -> np.ndarray:
+    def __post_init__(self) -> None:
+        _check_fields(self, area={'positive': True}, aux_volume={'positive': True},
+                      charge_pressure={'positive': True}, reference_length={'minimum': 0.0},
+                      polytropic_index={'positive': True})
+        if self.acts not in ACTS:
+            raise SpringLawError(
+                f"pneumatic spring acts must be 'push' or 'pull', got {self.acts!r}")
+
+    def stroke(self, length: np.ndarray) -> np.ndarray:
+        """x: the piston travel from ``reference_length`` that expands the gas."""
         stroke = np.asarray(length, dtype=float) - self.reference_length
-        if self.acts == 'pull':
-            stroke = -stroke
-        volume = self.aux_volume + self.area * stroke
+        return -stroke if self.acts == 'pull' else stroke
+
+    def gas_volume(self, length: np.ndarray) -> np.ndarray:
+        """V = V_aux + A x; NaN where the stroke would empty it (V <= 0)."""
+        volume = self.aux_volume + self.area * self.stroke(length)
         return np.where(volume > 0.0, volume, np.nan)
 
     def pressure(self, length: np.ndarray) -> np.ndarray:
-        return self.charge_pressure * (self.aux_volume / self._volume(length))**self.polytropic_index
+        """P = P0 (V_aux / V)^n."""
+        ratio = self.aux_volume / self.gas_volume(length)
+        return self.charge_pressure * ratio**self.polytropic_index
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         force = self.pressure(length) * self.area
         return force if self.acts == 'pull' else -force
 
     def energy(self, length: np.ndarray) -> np.ndarray:
-        volume = self._volume(length)
+        volume = self.gas_volume(length)
         index = self.polytropic_index
         if index == 1.0:
             return -self.charge_pressure * self.aux_volume * np.log(volume / self.aux_volume)
         return (-self.charge_pressure * self.aux_volume**index
                 * (volume**(1.0 - index) - self.aux_volume**(1.0 - index)) / (1.0 - index))
+
+    def rate(self, length: np.ndarray) -> np.ndarray:
+        return self.polytropic_index * self.pressure(length) * self.area**2 / self.gas_volume(
+            length)
 
 
 SpringLaw = Union[ZeroFreeLength, Linear, ConstantForce, Pneumatic]

@@ -1,0 +1,63 @@
+"""The angle samples over which a balancer's torque error is averaged."""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+
+from spring_balance_ros.balancers.errors import BalancerError, check_bounds, check_positive
+
+DEFAULT_STEP_DEG = 0.5
+LINK1_RANGE_DEG = (-90.0, 90.0)
+"""The paper's range of theta1 (section 3.1.3)."""
+PHI_RANGE_DEG = (18.0, 162.0)
+"""The paper's range of the parallelogram angle phi (section 3.1.3 iii)."""
+
+
+def angle_grid(range_deg: Sequence[float] = LINK1_RANGE_DEG, *,
+               step_deg: float = DEFAULT_STEP_DEG) -> np.ndarray:
+    """Evenly spaced angles (rad) over ``range_deg``, ends included, at most ``step_deg`` apart.
+
+    Parameters
+    ----------
+    range_deg
+        ``(low, high)`` in degrees, ``low < high``.
+    step_deg
+        The largest spacing (deg), > 0.
+    """
+    low, high = check_bounds('angle range', range_deg)
+    step = check_positive('angle step', step_deg)
+    count = int(math.ceil((high - low) / step - 1e-9)) + 1
+    return np.radians(np.linspace(low, high, count))
+
+
+def parallelogram_angles(theta1_range_deg: Sequence[float] = LINK1_RANGE_DEG,
+                         phi_range_deg: Sequence[float] = PHI_RANGE_DEG, *,
+                         step_deg: float = DEFAULT_STEP_DEG) -> tuple[np.ndarray, np.ndarray]:
+    """Link 2's absolute angle over a grid of link 1's angle and the parallelogram angle.
+
+    ``theta2 = phi + theta1 - pi`` (structure I, section 3.1.3 iii)
+
+    Parameters
+    ----------
+    theta1_range_deg, phi_range_deg
+        Ranges (deg); ``phi`` strictly inside (0, 180), where the parallelogram is not singular.
+    step_deg
+        Grid spacing of both (deg).
+
+    Returns
+    -------
+    theta1, theta2
+        Arrays of shape ``(n_phi, n_theta1)`` (rad): every ``(phi, theta1)`` pair.
+    """
+    low, high = check_bounds('phi range', phi_range_deg)
+    if low <= 0.0 or high >= 180.0:
+        raise BalancerError(
+            f'phi range ({low:g}, {high:g}) deg must lie strictly inside (0, 180): the '
+            f'parallelogram is singular at phi = 0 and 180 deg')
+    theta1 = angle_grid(theta1_range_deg, step_deg=step_deg)
+    phi = angle_grid(phi_range_deg, step_deg=step_deg)
+    theta1_grid, phi_grid = np.meshgrid(theta1, phi)
+    return theta1_grid, phi_grid + theta1_grid - math.pi

@@ -9,27 +9,39 @@ Sign conventions (DESIGN.md section 2), all along ``JointState.effort``:
 A spring of tension T between P (body i) and D (body j), L = D - P, l = abs(L), applies at each
 joint u on its path (axis z_u, origin o_u)
 
-    s_u = -(T / l) L . (z_u x (D - o_u))     (revolute),     s_u = -(T / l) L . z_u   (prismatic)
+    s_u = -(T / l) L . (z_u x (D - o_u)) = -(T / l) z_u . ((D - o_u) x L)     (revolute),
+    s_u = -(T / l) L . z_u                                                      (prismatic)
 
-since dU_s/dq_u = T (L / l) . dD/dq_u. The zero-free-length split is in ``split``.
+since dU_s/dq_u = T (L / l) . dD/dq_u; for a ZFL spring T / l = k. The zero-free-length split is
+in ``split``.
+
+Evaluation runs on the pose stack of ``kinematics`` (quantities first, configurations last):
+everything that depends on the configuration is a sum of products of linear forms of the
+poses -- l^2 = L . L, the moments z_u . ((D - o_u) x L), the pair torques and pair products --
+so one ``CompiledPolynomials`` evaluates them all; the rest is a few small matrix products
+(sums over entries) and elementwise steps. A single configuration takes its poses and gravity
+from Pinocchio; a batch computes them in numpy, ``chunk`` configurations at a time, into
+preallocated results.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Iterator, Mapping, Sequence
+from typing import Iterator, Mapping, NamedTuple, Sequence
 
 import numpy as np
+import pinocchio as pin
 
 from spring_balance_ros.core.attachments import (
     PlanarGeometry, resolve_spring, ResolvedSpring, Spring)
 from spring_balance_ros.core.errors import AttachmentError, JointStateError
-from spring_balance_ros.core.kinematics import Frames
+from spring_balance_ros.core.kinematics import dot, Frames, PosePolynomials, Scratch, triple
 from spring_balance_ros.core.robot import Payload, Robot
-from spring_balance_ros.core.split import build_split_plan, link_lengths, SplitPlan
+from spring_balance_ros.core.split import (
+    add_pair_terms, build_split_plan, link_lengths, SplitPlan)
 from spring_balance_ros.core.springs import ZeroFreeLength
 
-DEFAULT_CHUNK = 8192
+DEFAULT_CHUNK = 4096
 _LENGTH_FLOOR = 1e-12
 
 
@@ -168,7 +180,13 @@ class BalanceModel:
     # -- set-up ---------------------------------------------------------------------------------
 
     def _prepare_arrays(self) -> None:
-        resolved = self.resolved
+        """Everything constant in an evaluation: the polynomial terms and the sums over them.
+
+        Terms, in this order: l_s^2 per spring; the moment of every (spring, path joint) entry,
+        ZFL springs first with their -k folded in (-1 for the others, whose -T/l comes later);
+        the split's pair torques and pseudo-stiffnesses.
+        """
+        robot, tree, resolved = self.robot, self.robot.tree, self.resolved
         count = len(resolved)
         self._attachment_bodies = np.array(
             [item.proximal_body for item in resolved] + [item.distal_body for item in resolved],
@@ -176,31 +194,102 @@ class BalanceModel:
         self._attachment_locals = np.array(
             [item.proximal_local for item in resolved] + [item.distal_local for item in resolved],
             dtype=float).reshape(2 * count, 3)
-        entries = [(index, body) for index, item in enumerate(resolved) for body in item.path[1:]]
-        self._entry_spring = np.array([entry[0] for entry in entries], dtype=np.intp)
-        self._entry_body = np.array([entry[1] for entry in entries], dtype=np.intp)
-        self._entry_prismatic = self.robot.tree.prismatic[self._entry_body]
-        scatter = np.zeros((len(entries), self.robot.model.nv))
-        scatter[np.arange(len(entries)), self.robot.tree.velocity_index[self._entry_body]] = 1.0
-        self._entry_scatter = scatter
-        self._zfl = np.array([isinstance(item.spring.law, ZeroFreeLength) for item in resolved])
-        self._zfl_stiffness = np.array([getattr(item.spring.law, 'stiffness', 0.0)
-                                        for item in resolved])
-        self._velocity_bodies = np.argsort(self.robot.tree.velocity_index[1:]) + 1
+        polynomials = PosePolynomials(tree.pose_rows)
+        origins = [tree.point_coefficients(body, np.zeros(3)) for body in range(tree.body_count)]
+        proximal = [tree.point_coefficients(item.proximal_body, item.proximal_local)
+                    for item in resolved]
+        distal = [tree.point_coefficients(item.distal_body, item.distal_local)
+                  for item in resolved]
+        axes = {body: tree.axis_vector(polynomials, body) for body in range(1, tree.body_count)}
+        spring_vectors = [polynomials.vector(end - start) for start, end in zip(proximal, distal)]
+
+        first = polynomials.term_count
+        for vector in spring_vectors:
+            polynomials.add(dot(vector, vector))
+        self._squared_length_terms = slice(first, polynomials.term_count)
+
+        zfl = [isinstance(item.spring.law, ZeroFreeLength) for item in resolved]
+        self._zfl_springs = np.flatnonzero(zfl)
+        self._other_springs = np.flatnonzero(~np.array(zfl, dtype=bool))
+        entries = [(index, body) for group in (self._zfl_springs, self._other_springs)
+                   for index in group for body in resolved[index].path[1:]]
+        first = polynomials.term_count
+        for index, body in entries:
+            weight = -resolved[index].spring.law.stiffness if zfl[index] else -1.0
+            if tree.prismatic[body]:
+                polynomials.add(dot(axes[body], spring_vectors[index], weight=weight))
+            else:
+                lever = polynomials.vector(distal[index] - origins[body])
+                polynomials.add(triple(axes[body], lever, spring_vectors[index], weight=weight))
+        self._moment_terms = slice(first, polynomials.term_count)
+        zfl_entries = sum(len(resolved[index].path) - 1 for index in self._zfl_springs)
+        scatter = np.zeros((robot.model.nv, len(entries)))
+        for column, (_, body) in enumerate(entries):
+            scatter[tree.velocity_index[body], column] = 1.0
+        scatter = robot.mimic_matrix.T @ scatter  # generalised forces on the actuated joints
+        self._zfl_moment_scatter = scatter[:, :zfl_entries]
+        self._other_moment_scatter = scatter[:, zfl_entries:]
+        position_of = {index: row for row, index in enumerate(self._other_springs)}
+        self._other_entry_spring = np.array(
+            [position_of[index] for index, _ in entries[zfl_entries:]], dtype=np.intp)
+
         plan = self.plan
-        self._pair_moving = ~plan.pair_ground
-        self._pair_spans = plan.pair_span
-        self._efficiency_defined = np.array(
-            [name in plan.efficiency_class and ' ' not in plan.efficiency_class[name]
+        points = origins + proximal + distal  # the point indices of SplitPlan
+        self._segment_coefficients = [points[end] - points[start] for start, end in
+                                      zip(plan.segment_start, plan.segment_end)]
+        segments = [polynomials.vector(coefficients)
+                    for coefficients in self._segment_coefficients]
+        velocity_bodies = np.argsort(tree.velocity_index[1:]) + 1
+        self._pair_terms = add_pair_terms(
+            plan, polynomials, segments, [axes[int(body)] for body in velocity_bodies])
+        self._polynomials = polynomials.compile()
+        self._gravity_polynomials = tree.gravity_polynomials(
+            robot.body_masses, robot.body_levers, robot.gravity)
+        self._prepare_split_sums()
+        self._efficiency_undefined = np.flatnonzero(
+            [name not in plan.efficiency_class or ' ' in plan.efficiency_class[name]
              for name in self.spring_names])
+        self._positions_are_pinocchio = (not robot.has_mimic
+                                         and robot.model.nq == robot.model.nv)
+        self._data = robot.model.createData()
+        self._laws = tuple(item.spring.law for item in resolved)
+
+    def _prepare_split_sums(self) -> None:
+        """Matrices summing the pair terms: per actuated joint, and per spring for e_S.
+
+        A pair's torque on the actuated joints is G^T of its torque on the model joints (mimic),
+        taken before magnitudes; then ``split_sums`` adds ground entries (rows 0..n-1) and
+        moving-moving ones (rows n..2n-1), and ``pseudo_sums`` gives X, M, x_s and y_s.
+        """
+        plan, joints = self.plan, len(self.joint_names)
+        pairs, model_joints = plan.entries
+        mimic = self.robot.mimic_matrix
+        reduced = sorted({(pair, joint) for pair, model_joint in zip(pairs, model_joints)
+                          for joint in np.flatnonzero(mimic[model_joint])})
+        row_of = {entry: row for row, entry in enumerate(reduced)}
+        reduce = np.zeros((len(reduced), pairs.size))
+        for column, (pair, model_joint) in enumerate(zip(pairs, model_joints)):
+            for joint in np.flatnonzero(mimic[model_joint]):
+                reduce[row_of[(pair, joint)], column] = mimic[model_joint, joint]
+        self._pair_reduce = None if np.array_equal(reduce, np.eye(pairs.size)) else reduce
+        split_sums = np.zeros((2 * joints, len(reduced)))
+        for row, (pair, joint) in enumerate(reduced):
+            split_sums[joint if plan.pair_ground[pair] else joints + joint, row] = 1.0
+        self._split_sums = split_sums
+        self._pseudo_sums = np.vstack([plan.pair_ground.astype(float)[None],
+                                       (~plan.pair_ground).astype(float)[None],
+                                       plan.efficiency_x.T, plan.efficiency_y.T])
+        self._pair_moving = ~plan.pair_ground
 
     def _peak_counter_torque(self, neutral: Frames) -> np.ndarray:
         """Z_u = sum over moving-moving pairs spanning u of k abs(w_t) abs(w_t') (constant)."""
         plan = self.plan
         if plan.pair_count == 0:
             return np.zeros(len(self.joint_names))
-        segments = self._segments(neutral, *self._attachment_points(neutral))[0]
-        norms = np.linalg.norm(segments, axis=-1)
+        tree = self.robot.tree
+        poses = tree.poses(np.zeros((self.robot.model.nv, 1)))
+        norms = np.array([np.linalg.norm(coefficients @ poses[:, 0])
+                          for coefficients in self._segment_coefficients])
         magnitude = plan.pair_stiffness * norms[plan.pair_first] * norms[plan.pair_second]
         magnitude = magnitude * self._pair_moving
         return (magnitude @ plan.pair_span) @ np.abs(self.robot.mimic_matrix)
@@ -212,10 +301,6 @@ class BalanceModel:
         count = len(self.resolved)
         return points[:, :count], points[:, count:]
 
-    def _segments(self, frames: Frames, proximal: np.ndarray, distal: np.ndarray) -> np.ndarray:
-        points = np.concatenate([frames.origin, proximal, distal], axis=1)
-        return points[:, self.plan.segment_end] - points[:, self.plan.segment_start]
-
     def positions_from_names(self, names: Sequence[str], positions: Sequence[float]) -> np.ndarray:
         """Model-order positions from a name-keyed message (see ``Robot.positions_from_names``)."""
         return self.robot.positions_from_names(names, positions)
@@ -223,97 +308,21 @@ class BalanceModel:
     def evaluate(self, positions: Sequence[float]) -> Evaluation:
         """Evaluate one configuration (positions in ``joint_names`` order).
 
-        Gravity comes from Pinocchio's ``computeGeneralizedGravity``; the rest as in the batch.
+        Poses from Pinocchio's ``forwardKinematics``, gravity from its
+        ``computeGeneralizedGravity``; the rest as in the batch.
         """
         q = np.asarray(positions, dtype=float)
         if q.shape != (len(self.joint_names),):
             raise JointStateError(
                 f'expected {len(self.joint_names)} positions ({", ".join(self.joint_names)}), '
                 f'got shape {q.shape}')
-        evaluation = self._evaluate_rows(q[None, :], gravity=self.robot.gravity_torque(q)[None])
-        return evaluation.row(0)
-
-    def evaluate_batch(
-        self, positions: np.ndarray, *, chunk: int = DEFAULT_CHUNK
-    ) -> Evaluation:
-        """Evaluate ``(N, n)`` configurations, ``chunk`` rows at a time."""
-        return Evaluation.concatenate(list(self.iter_batches(positions, chunk=chunk)))
-
-    def iter_batches(self, positions: np.ndarray, *, chunk: int = DEFAULT_CHUNK
-                     ) -> Iterator[Evaluation]:
-        """Evaluate ``(N, n)`` configurations as a stream of chunk evaluations."""
-        batch = np.asarray(positions, dtype=float)
-        if batch.ndim != 2 or batch.shape[1] != len(self.joint_names):
-            raise JointStateError(
-                f'expected an (N, {len(self.joint_names)}) array of positions, got {batch.shape}')
-        if batch.shape[0] == 0:
-            yield self._evaluate_rows(batch, gravity=None)
-            return
-        for start in range(0, batch.shape[0], chunk):
-            yield self._evaluate_rows(batch[start:start + chunk], gravity=None)
-
-    def _evaluate_rows(self, q: np.ndarray, *, gravity: np.ndarray | None) -> Evaluation:
-        robot = self.robot
-        plan = self.plan
-        full = robot.full_positions(q)
-        frames = robot.tree.forward(full)
-        if gravity is None:
-            gravity = robot.reduce_torque(robot.tree.gravity_torque(
-                frames, robot.body_masses, robot.body_levers, robot.gravity))
-        count = q.shape[0]
-        proximal, distal = self._attachment_points(frames)
-        spring_vector = distal - proximal
-        length = np.linalg.norm(spring_vector, axis=-1)
-        tension = np.empty_like(length)
-        energy = np.empty_like(length)
-        for index, item in enumerate(self.resolved):
-            tension[:, index] = item.spring.law.tension(length[:, index])
-            energy[:, index] = item.spring.law.energy(length[:, index])
-        per_length = np.where(self._zfl, self._zfl_stiffness,
-                              tension / np.maximum(length, _LENGTH_FLOOR))
-
-        # spring torque at every (spring, path joint) entry, scattered onto model joints
-        axis = frames.axis[:, self._entry_body]
-        vector = spring_vector[:, self._entry_spring]
-        lever = distal[:, self._entry_spring] - frames.origin[:, self._entry_body]
-        moment = np.where(self._entry_prismatic, np.einsum('nex,nex->ne', vector, axis),
-                          np.einsum('nex,nex->ne', vector, np.cross(axis, lever)))
-        spring_full = (-per_length[:, self._entry_spring] * moment) @ self._entry_scatter
-        spring_torque = robot.reduce_torque(spring_full)
-
-        joints = len(self.joint_names)
-        if plan.pair_count:
-            segments = self._segments(frames, proximal, distal)
-            first = segments[:, plan.pair_first]
-            second = segments[:, plan.pair_second]
-            joint_axes = frames.axis[:, self._velocity_bodies]
-            cross = np.cross(first, second)
-            term_torque = (np.einsum('npx,nux->npu', cross, joint_axes)
-                           * (plan.pair_stiffness[:, None] * plan.pair_span)[None])
-            if robot.has_mimic:
-                term_torque = term_torque @ robot.mimic_matrix
-            ground = plan.pair_ground
-            balancing = term_torque[:, ground].sum(axis=1)
-            internal = term_torque[:, ~ground].sum(axis=1)
-            ground_magnitude = np.abs(term_torque[:, ground]).sum(axis=1)
-            counter = np.abs(term_torque[:, ~ground]).sum(axis=1)
-            pseudo = np.abs(plan.pair_stiffness * np.einsum('npx,npx->np', first, second)
-                            / plan.pair_normaliser)
-            ground_pseudo = pseudo[:, ground].sum(axis=1)
-            moving_pseudo = pseudo[:, ~ground].sum(axis=1)
-            spring_x = pseudo @ plan.efficiency_x
-            spring_y = pseudo @ plan.efficiency_y
-        else:
-            balancing = internal = ground_magnitude = counter = np.zeros((count, joints))
-            ground_pseudo = moving_pseudo = np.zeros(count)
-            spring_x = spring_y = np.zeros((count, len(self.springs)))
-        joint_efficiency = _efficiency(ground_magnitude, counter)
-        system_efficiency = _efficiency(ground_pseudo, moving_pseudo)
-        spring_efficiency = np.where(
-            self._efficiency_defined,
-            np.divide(spring_x, spring_x + spring_y, out=np.ones_like(spring_x),
-                      where=(spring_x + spring_y) > 0.0),
-            np.nan)
+        robot, data = self.robot, self._data
+        q_pin = q if self._positions_are_pinocchio else robot.pinocchio_configuration(q)
+        pin.forwardKinematics(robot.model, data, q_pin)
+        gravity = robot.reduce_torque(np.array(
+            pin.computeGeneralizedGravity(robot.model, data, q_pin)))
+        springs = self._spring_columns(robot.tree.poses_from_placements(data.oMi))
+        spring_torque = springs.spring_torque[:, 0]
         return Evaluation(
             joint_names=self.joint_names,
             spring_names=self.spring_names,
@@ -321,19 +330,149 @@ class BalanceModel:
             gravity_torque=gravity,
             spring_torque=spring_torque,
             residual_torque=gravity - spring_torque,
-            balancing_torque=balancing,
-            internal_torque=internal,
-            counter_torque=counter,
-            joint_efficiency=joint_efficiency,
-            system_efficiency=system_efficiency,
-            spring_efficiency=spring_efficiency,
+            balancing_torque=springs.balancing_torque[:, 0],
+            internal_torque=springs.internal_torque[:, 0],
+            counter_torque=springs.counter_torque[:, 0],
+            joint_efficiency=springs.joint_efficiency[:, 0],
+            system_efficiency=springs.system_efficiency[0, 0],
+            spring_efficiency=springs.spring_efficiency[:, 0],
+            spring_length=springs.spring_length[:, 0],
+            spring_tension=springs.spring_tension[:, 0],
+            spring_energy=springs.spring_energy[:, 0],
+        )
+
+    def evaluate_batch(
+        self, positions: np.ndarray, *, chunk: int = DEFAULT_CHUNK
+    ) -> Evaluation:
+        """Evaluate ``(N, n)`` configurations, ``chunk`` rows at a time."""
+        batch = self._checked_batch(positions)
+        results = self._allocate(batch.shape[0])
+        scratch = Scratch()
+        for start in range(0, batch.shape[0], chunk):
+            stop = min(start + chunk, batch.shape[0])
+            self._evaluate_chunk(batch[start:stop], {
+                name: array[start:stop] for name, array in results.items()}, scratch)
+        return self._evaluation(results)
+
+    def iter_batches(self, positions: np.ndarray, *, chunk: int = DEFAULT_CHUNK
+                     ) -> Iterator[Evaluation]:
+        """Evaluate ``(N, n)`` configurations as a stream of chunk evaluations."""
+        batch = self._checked_batch(positions)
+        if batch.shape[0] == 0:
+            yield self._evaluation(self._allocate(0))
+            return
+        scratch = Scratch()
+        for start in range(0, batch.shape[0], chunk):
+            rows = batch[start:start + chunk]
+            results = self._allocate(rows.shape[0])
+            self._evaluate_chunk(rows, results, scratch)
+            yield self._evaluation(results)
+
+    def _checked_batch(self, positions: np.ndarray) -> np.ndarray:
+        batch = np.asarray(positions, dtype=float)
+        if batch.ndim != 2 or batch.shape[1] != len(self.joint_names):
+            raise JointStateError(
+                f'expected an (N, {len(self.joint_names)}) array of positions, got {batch.shape}')
+        return batch
+
+    def _allocate(self, count: int) -> dict[str, np.ndarray]:
+        """Empty result arrays for ``count`` configurations, by Evaluation field."""
+        joints, springs = len(self.joint_names), len(self.springs)
+        return {name: np.empty((count,) if name == 'system_efficiency' else
+                               (count, springs) if name.startswith('spring_') and
+                               name != 'spring_torque' else (count, joints))
+                for name in Evaluation.ARRAY_FIELDS}
+
+    def _evaluation(self, results: Mapping[str, np.ndarray]) -> Evaluation:
+        return Evaluation(joint_names=self.joint_names, spring_names=self.spring_names,
+                          **results)
+
+    def _evaluate_chunk(
+        self, q: np.ndarray, results: Mapping[str, np.ndarray], scratch: Scratch
+    ) -> None:
+        """Evaluate ``(N, n)`` positions into ``results`` (arrays with N rows, by field)."""
+        robot = self.robot
+        if robot.has_mimic:
+            full = robot.mimic_matrix @ q.T + robot.mimic_offset[:, None]
+        else:
+            full = np.ascontiguousarray(q.T)
+        poses = robot.tree.poses(full, scratch)
+        gravity = self._gravity_polynomials.evaluate(poses, scratch)
+        if robot.has_mimic:
+            gravity = robot.mimic_matrix.T @ gravity
+        springs = self._spring_columns(poses, scratch)
+        results['positions'][...] = q
+        results['gravity_torque'][...] = gravity.T
+        np.subtract(gravity.T, springs.spring_torque.T, out=results['residual_torque'])
+        results['system_efficiency'][...] = springs.system_efficiency[0]
+        for name, columns in springs._asdict().items():
+            if name != 'system_efficiency':
+                results[name][...] = columns.T
+
+    def _spring_columns(self, poses: np.ndarray, scratch: Scratch | None = None) -> SpringColumns:
+        """Everything the springs give, ``(quantities, N)``, for a pose stack."""
+        terms = self._polynomials.evaluate(poses, scratch)
+        length = np.sqrt(terms[self._squared_length_terms])
+        tension, energy = self._tension_and_energy(length)
+        moments = terms[self._moment_terms]
+        zfl_entries = self._zfl_moment_scatter.shape[1]
+        spring_torque = self._zfl_moment_scatter @ moments[:zfl_entries]
+        if self._other_springs.size:
+            others = self._other_springs
+            per_length = tension[others] / np.maximum(length[others], _LENGTH_FLOOR)
+            spring_torque += self._other_moment_scatter @ (
+                moments[zfl_entries:] * per_length[self._other_entry_spring])
+
+        pair_torque = terms[self._pair_terms.torque]
+        if self._pair_reduce is not None:
+            pair_torque = self._pair_reduce @ pair_torque
+        joints = len(self.joint_names)
+        signed = self._split_sums @ pair_torque
+        pseudo_terms = terms[self._pair_terms.pseudo]
+        if scratch is None:
+            magnitude = self._split_sums @ np.abs(pair_torque)
+            pseudo = self._pseudo_sums @ np.abs(pseudo_terms)
+        else:
+            magnitude = self._split_sums @ np.abs(
+                pair_torque, out=scratch.array(self, 'pair magnitude', pair_torque.shape))
+            pseudo = self._pseudo_sums @ np.abs(
+                pseudo_terms, out=scratch.array(self, 'pseudo magnitude', pseudo_terms.shape))
+        springs = len(self.springs)
+        return SpringColumns(
+            spring_torque=spring_torque,
+            balancing_torque=signed[:joints],
+            internal_torque=signed[joints:],
+            counter_torque=magnitude[joints:],
+            joint_efficiency=_efficiency(magnitude[:joints], magnitude[joints:]),
+            system_efficiency=_efficiency(pseudo[0:1], pseudo[1:2]),
+            spring_efficiency=self._spring_efficiency(pseudo[2:2 + springs], pseudo[2 + springs:]),
             spring_length=length,
             spring_tension=tension,
             spring_energy=energy,
         )
 
+    def _tension_and_energy(self, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each spring's T and E (its law) for lengths ``(S, N)``."""
+        tension = np.empty_like(length)
+        energy = np.empty_like(length)
+        for index, law in enumerate(self._laws):
+            tension[index] = law.tension(length[index])
+            energy[index] = law.energy(length[index])
+        return tension, energy
+
+    def _spring_efficiency(self, balancing: np.ndarray, balanced: np.ndarray) -> np.ndarray:
+        """x / (x + y) per spring, 1 where x + y = 0, NaN where not defined."""
+        total = balancing + balanced
+        efficiency = np.divide(balancing, total, out=np.ones_like(total), where=total > 0.0)
+        if self._efficiency_undefined.size:
+            efficiency[self._efficiency_undefined] = np.nan
+        return efficiency
+
     def energy(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gravitational and elastic energy ``(N,)`` each, for finite-difference checks."""
+        """Gravitational and elastic energy ``(N,)`` each, for finite-difference checks.
+
+        Computed on ``Frames``, independently of the evaluation's pose polynomials.
+        """
         q = np.atleast_2d(np.asarray(positions, dtype=float))
         robot = self.robot
         frames = robot.tree.forward(robot.full_positions(q))
@@ -345,6 +484,21 @@ class BalanceModel:
         for index, item in enumerate(self.resolved):
             elastic += item.spring.law.energy(length[:, index])
         return gravitational, elastic
+
+
+class SpringColumns(NamedTuple):
+    """The spring side of an Evaluation, quantity first: ``(n, N)``, ``(S, N)``, ``(1, N)``."""
+
+    spring_torque: np.ndarray
+    balancing_torque: np.ndarray
+    internal_torque: np.ndarray
+    counter_torque: np.ndarray
+    joint_efficiency: np.ndarray
+    system_efficiency: np.ndarray
+    spring_efficiency: np.ndarray
+    spring_length: np.ndarray
+    spring_tension: np.ndarray
+    spring_energy: np.ndarray
 
 
 def _efficiency(balancing: np.ndarray, counter: np.ndarray) -> np.ndarray:

@@ -12,6 +12,9 @@ body 0) balance gravity; pairs between two moving bodies are internal counter-to
 
 ``SplitPlan`` is the index bookkeeping: which points make each segment, which segments make each
 pair, which joints a pair spans, and each pair's normalisation ``r_t r_t'`` (pseudo-stiffness).
+``add_pair_terms`` turns it into pose polynomials: one pair torque per spanned (pair, joint)
+entry and one pseudo-stiffness product per pair, so that a batch evaluates only the entries that
+are not identically zero.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from spring_balance_ros.core.attachments import ResolvedSpring
+from spring_balance_ros.core.kinematics import dot, PosePolynomials, triple, Vector
 from spring_balance_ros.core.robot import Robot
 from spring_balance_ros.core.springs import ZeroFreeLength
 
@@ -75,6 +79,44 @@ class SplitPlan:
     @property
     def pair_count(self) -> int:
         return int(self.pair_first.shape[0])
+
+    @property
+    def entries(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pair and model joint of every (pair, spanned joint) entry, pair-major."""
+        pairs, joints = np.nonzero(self.pair_span)
+        return pairs.astype(np.intp), joints.astype(np.intp)
+
+
+@dataclass(frozen=True)
+class PairTerms:
+    """Where ``add_pair_terms`` put its terms among the polynomials' terms.
+
+    ``torque`` holds ``k z_v . (w_t x w_t')`` for every entry of ``SplitPlan.entries``;
+    ``pseudo`` holds ``k w_t . w_t' / (r_t r_t')`` for every pair (signed pseudo-stiffness).
+    """
+
+    torque: slice
+    pseudo: slice
+
+
+def add_pair_terms(
+    plan: SplitPlan,
+    polynomials: PosePolynomials,
+    segments: Sequence[Vector],
+    joint_axes: Sequence[Vector],
+) -> PairTerms:
+    """Add the pair torques and pseudo-stiffnesses; ``segments`` and ``joint_axes`` (by model
+    joint) as factors of ``polynomials``."""
+    start = polynomials.term_count
+    for pair, joint in zip(*plan.entries):
+        polynomials.add(triple(joint_axes[joint], segments[plan.pair_first[pair]],
+                               segments[plan.pair_second[pair]],
+                               weight=plan.pair_stiffness[pair]))
+    middle = polynomials.term_count
+    for pair in range(plan.pair_count):
+        polynomials.add(dot(segments[plan.pair_first[pair]], segments[plan.pair_second[pair]],
+                            weight=plan.pair_stiffness[pair] / plan.pair_normaliser[pair]))
+    return PairTerms(torque=slice(start, middle), pseudo=slice(middle, polynomials.term_count))
 
 
 def _classify(resolved: ResolvedSpring) -> tuple[str | None, str]:

@@ -1,0 +1,414 @@
+"""Benchmark of the spring balance node: evaluated share, latency and CPU at 1 and 2 kHz.
+
+Three processes on one ROS domain (LOCALHOST discovery only):
+
+- the node (``SpringBalanceNode`` on a ``SingleThreadedExecutor``, as ``spring_balance_node``
+  runs it), which reports its own CPU time (``os.times``) over the measurement window and its
+  message counters;
+- a publisher sweeping the default arm through its workspace at the given rate, stamping each
+  message with the wall clock when it is published;
+- this process, receiving ``~/residual_torque`` as any subscriber would and measuring the
+  latency from the input stamp to the receipt of the output.
+
+Usage::
+
+    cd /work/main && PYTHONPATH=. /tmp/venv/bin/python bench/bench_node.py
+    ... bench/bench_node.py --rates 1000 --duration 10 --cases reliable/best_effort --json
+
+A case is ``<publisher reliability>/<node subscription reliability>``: ``reliable/best_effort``
+is the default node with a reliable publisher (the target case), ``reliable/reliable`` overrides
+the node's subscription with ``qos_overrides./joint_states.subscription.reliability``.
+
+Targets at 1 kHz with a reliable publisher: >= 99.9 % evaluated, p99 < 2 ms, < 0.5 core.
+Columns: ``share`` evaluated / sent, ``<2ms`` share of outputs within 2 ms of their input stamp,
+``cores`` node CPU, ``cb us`` mean wall time of the node's joint_states callback, ``pub`` and
+``recv`` the publisher's and this receiver's CPU. A scheduling probe runs first: on a shared VM,
+stalls of the whole machine bound the latency percentiles from below.
+"""
+
+from __future__ import annotations
+
+import argparse
+from array import array
+import json
+import math
+import multiprocessing
+import os
+import queue
+import sys
+import threading
+import time
+from typing import Any
+
+DEFAULT_RATES = (1000.0, 2000.0)
+DEFAULT_DURATION_S = 10.0
+DEFAULT_CASES = ('reliable/best_effort', 'reliable/reliable')
+DEFAULT_DOMAIN_ID = 88
+SWEEP_SAMPLES = 4096
+DRAIN_S = 0.5
+READY_TIMEOUT_S = 20.0
+
+
+def _ros_environment(domain_id: int) -> None:
+    """Every process of the benchmark talks on localhost only, on its own domain."""
+    os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    os.environ['ROS_DOMAIN_ID'] = str(domain_id)
+
+
+def _qos(reliability: str, depth: int) -> Any:
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=(ReliabilityPolicy.RELIABLE if reliability == 'reliable'
+                                   else ReliabilityPolicy.BEST_EFFORT))
+
+
+def _percentile_ms(values_ns: array, percent: float) -> float:
+    import numpy as np
+    if not len(values_ns):
+        return math.nan
+    return float(np.percentile(np.asarray(values_ns, dtype=float), percent) / 1e6)
+
+
+# -- the node process --------------------------------------------------------------------------
+
+
+def run_node(domain_id: int, subscription_reliability: str, executor_name: str, ready: Any,
+             start: Any, stop: Any, results: Any) -> None:
+    """Spin the node; report os.times() over [start, stop] and its message counters."""
+    _ros_environment(domain_id)
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.parameter import Parameter
+
+    from spring_balance_ros.node.executors import make_executor
+    from spring_balance_ros.node.node import SpringBalanceNode
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    overrides = [Parameter('qos_overrides./joint_states.subscription.reliability',
+                           value=subscription_reliability)]
+    node = SpringBalanceNode(context=context, parameter_overrides=overrides)
+    executor = make_executor(executor_name, context=context)
+    executor.add_node(node)
+    input_latency_ns = array('q')
+    callback_ns = array('q')
+    subscription = node._joint_state_subscription  # noqa: SLF001 -- timing wrapper
+    evaluate_callback = subscription.callback
+
+    def timed_callback(message: Any) -> None:
+        entered = time.time_ns()
+        stamp = message.header.stamp
+        input_latency_ns.append(entered - (stamp.sec * 1_000_000_000 + stamp.nanosec))
+        evaluate_callback(message)
+        callback_ns.append(time.time_ns() - entered)
+
+    subscription.callback = timed_callback
+
+    finished = threading.Event()
+
+    def watch() -> None:
+        start.wait()
+        before = os.times()
+        began = time.monotonic()
+        stop.wait()
+        after = os.times()
+        wall = time.monotonic() - began
+        statistics = node._statistics  # noqa: SLF001 -- the bench reads the node's counters
+        results.put({
+            'cpu_s': (after.user - before.user) + (after.system - before.system),
+            'wall_s': wall,
+            'received': statistics.total_received,
+            'evaluated': statistics.total_evaluated,
+            'dropped': sum(statistics.total_dropped_by_reason.values()),
+            'callback_errors': statistics.total_callback_errors,
+            'input_latency_p50_ms': _percentile_ms(input_latency_ns, 50),
+            'input_latency_p99_ms': _percentile_ms(input_latency_ns, 99),
+            'callback_mean_us': (sum(callback_ns) / len(callback_ns) / 1e3 if callback_ns
+                                 else math.nan),
+        })
+        finished.set()
+
+    threading.Thread(target=watch, daemon=True).start()
+    ready.set()
+    try:
+        while not finished.is_set() and context.ok():
+            executor.spin_once(timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+
+# -- the publisher process ---------------------------------------------------------------------
+
+
+def run_publisher(domain_id: int, rate_hz: float, duration_s: float, reliability: str,
+                  ready: Any, go: Any, results: Any) -> None:
+    """Publish a workspace sweep at ``rate_hz`` for ``duration_s`` once ``go`` is set."""
+    _ros_environment(domain_id)
+    import numpy as np
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from rclpy.context import Context
+    from sensor_msgs.msg import JointState
+
+    from spring_balance_ros.core import load_config
+    from spring_balance_ros.core.workspace import workspace_ranges
+    from spring_balance_ros.node.node import default_config_path
+
+    config = load_config(default_config_path())
+    model = config.build_model()
+    ranges = workspace_ranges(model, config.workspace_deg)
+    phase = np.linspace(0.0, 2.0 * np.pi, SWEEP_SAMPLES, endpoint=False)
+    sweep = np.stack([
+        low + (high - low) * 0.5 * (1.0 - np.cos((index + 1) * phase))
+        for index, (low, high) in enumerate(ranges)], axis=1)
+    rows = [array('d', row.tobytes()) for row in sweep]
+    names = list(model.joint_names)
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node('bench_joint_state_publisher', context=context)
+    publisher = node.create_publisher(JointState, 'joint_states', _qos(reliability, 100))
+    deadline = time.monotonic() + READY_TIMEOUT_S
+    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    ready.set()
+    go.wait()
+    count = int(round(rate_hz * duration_s))
+    period = 1.0 / rate_hz
+    message = JointState()
+    message.name = names
+    late = 0
+    times_before = os.times()
+    began = time.monotonic()
+    for index in range(count):
+        target = began + index * period
+        wait = target - time.monotonic()
+        if wait > 0.0:
+            time.sleep(wait)
+        elif wait < -period:
+            late += 1
+        now_ns = time.time_ns()
+        message.header.stamp = Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
+        message.position = rows[index % SWEEP_SAMPLES]
+        publisher.publish(message)
+    elapsed = time.monotonic() - began
+    times_after = os.times()
+    cpu = (times_after.user - times_before.user) + (times_after.system - times_before.system)
+    results.put({'sent': count, 'elapsed_s': elapsed, 'late': late,
+                 'cpu_cores': cpu / elapsed})
+    time.sleep(DRAIN_S)
+    node.destroy_node()
+    context.try_shutdown()
+
+
+# -- one case, measured from here --------------------------------------------------------------
+
+
+def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
+             subscription_reliability: str, domain_id: int, executor_name: str
+             ) -> dict[str, Any]:
+    """Run one rate and QoS case; return its measurements."""
+    _ros_environment(domain_id)
+    import numpy as np
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    processes = multiprocessing.get_context('spawn')
+    node_ready, start, stop = processes.Event(), processes.Event(), processes.Event()
+    publisher_ready, go = processes.Event(), processes.Event()
+    node_results, publisher_results = processes.Queue(), processes.Queue()
+    node_process = processes.Process(target=run_node, args=(
+        domain_id, subscription_reliability, executor_name, node_ready, start, stop,
+        node_results))
+    publisher_process = processes.Process(target=run_publisher, args=(
+        domain_id, rate_hz, duration_s, publisher_reliability, publisher_ready, go,
+        publisher_results))
+
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    receiver = rclpy.create_node('bench_receiver', context=context)
+    latencies_ns = array('q')
+    stamps: set[int] = set()
+
+    def on_residual(message: JointState) -> None:
+        received_ns = time.time_ns()
+        stamp_ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        latencies_ns.append(received_ns - stamp_ns)
+        stamps.add(stamp_ns)
+
+    subscription = receiver.create_subscription(
+        JointState, '/spring_balance/residual_torque', on_residual, _qos('reliable', 1000))
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(receiver)
+    try:
+        node_process.start()
+        if not node_ready.wait(READY_TIMEOUT_S):
+            raise RuntimeError('the node process did not start')
+        deadline = time.monotonic() + READY_TIMEOUT_S
+        while subscription.get_publisher_count() == 0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        publisher_process.start()
+        if not publisher_ready.wait(READY_TIMEOUT_S):
+            raise RuntimeError('the publisher process did not start')
+        time.sleep(0.5)  # let discovery settle (both directions)
+        start.set()
+        receiver_before = os.times()
+        receiver_began = time.monotonic()
+        go.set()
+        publisher_result = None
+        while publisher_result is None:
+            executor.spin_once(timeout_sec=0.01)
+            try:
+                publisher_result = publisher_results.get_nowait()
+            except queue.Empty:
+                if not publisher_process.is_alive():
+                    raise RuntimeError('the publisher process died') from None
+        drain_until = time.monotonic() + DRAIN_S
+        while time.monotonic() < drain_until:
+            executor.spin_once(timeout_sec=0.01)
+        stop.set()
+        receiver_after = os.times()
+        receiver_cores = ((receiver_after.user - receiver_before.user)
+                          + (receiver_after.system - receiver_before.system)) / (
+                              time.monotonic() - receiver_began)
+        node_result = node_results.get(timeout=READY_TIMEOUT_S)
+    finally:
+        start.set()
+        stop.set()
+        go.set()
+        for process in (publisher_process, node_process):
+            if process.pid is not None:
+                process.join(timeout=10.0)
+                if process.is_alive():
+                    process.terminate()
+                    process.join(timeout=5.0)
+        executor.shutdown()
+        receiver.destroy_node()
+        context.try_shutdown()
+
+    sent = publisher_result['sent']
+    latency_ms = np.asarray(latencies_ns, dtype=float) / 1e6
+    return {
+        'rate_hz': rate_hz,
+        'executor': executor_name,
+        'duration_s': duration_s,
+        'publisher_reliability': publisher_reliability,
+        'subscription_reliability': subscription_reliability,
+        'sent': sent,
+        'achieved_rate_hz': sent / publisher_result['elapsed_s'],
+        'node_received': node_result['received'],
+        'node_evaluated': node_result['evaluated'],
+        'node_dropped': node_result['dropped'],
+        'callback_errors': node_result['callback_errors'],
+        'evaluated_share': node_result['evaluated'] / sent if sent else math.nan,
+        'outputs_received': len(stamps),
+        'latency_p50_ms': float(np.percentile(latency_ms, 50)) if latency_ms.size else math.nan,
+        'latency_p99_ms': float(np.percentile(latency_ms, 99)) if latency_ms.size else math.nan,
+        'latency_p999_ms': (float(np.percentile(latency_ms, 99.9)) if latency_ms.size
+                            else math.nan),
+        'latency_max_ms': float(latency_ms.max()) if latency_ms.size else math.nan,
+        'latency_under_2ms_share': (float(np.mean(latency_ms < 2.0)) if latency_ms.size
+                                    else math.nan),
+        'node_cpu_cores': node_result['cpu_s'] / node_result['wall_s'],
+        'publisher_cpu_cores': publisher_result['cpu_cores'],
+        'receiver_cpu_cores': receiver_cores,
+        'publisher_late': publisher_result['late'],
+        'node_input_latency_p50_ms': node_result['input_latency_p50_ms'],
+        'node_input_latency_p99_ms': node_result['input_latency_p99_ms'],
+        'node_callback_mean_us': node_result['callback_mean_us'],
+    }
+
+
+def probe_scheduling(duration_s: float = 5.0, period_s: float = 0.001) -> dict[str, Any]:
+    """How late a 1 kHz sleep loop wakes on this machine with nothing else running.
+
+    On a shared virtual machine the whole VM is sometimes descheduled for tens of milliseconds;
+    every message in flight then waits that long, whatever the node does. The probe tells the
+    latency numbers apart from such stalls.
+    """
+    import numpy as np
+    gaps = []
+    began = last = time.perf_counter()
+    while last - began < duration_s:
+        time.sleep(period_s)
+        now = time.perf_counter()
+        gaps.append(now - last)
+        last = now
+    lateness_ms = (np.asarray(gaps) - period_s) * 1e3
+    return {
+        'probe_duration_s': duration_s,
+        'wakeup_late_p50_ms': float(np.percentile(lateness_ms, 50)),
+        'wakeup_late_p99_ms': float(np.percentile(lateness_ms, 99)),
+        'wakeup_late_max_ms': float(lateness_ms.max()),
+        'stalls_over_10ms': int(np.sum(lateness_ms > 10.0)),
+    }
+
+
+def format_table(results: list[dict[str, Any]]) -> str:
+    header = (f'{"executor":<8} {"rate":>6} {"pub/sub QoS":<22} {"sent":>6} {"evaluated":>9} '
+              f'{"share":>8} {"p50 ms":>7} {"p99 ms":>7} {"<2ms":>7} {"max ms":>7} {"cores":>6} '
+              f'{"cb us":>6} {"pub":>5} {"recv":>5}')
+    lines = [header, '-' * len(header)]
+    for item in results:
+        case = f'{item["publisher_reliability"]}/{item["subscription_reliability"]}'
+        lines.append(
+            f'{item["executor"]:<8} {item["rate_hz"]:>6.0f} {case:<22} {item["sent"]:>6} '
+            f'{item["node_evaluated"]:>9} {100 * item["evaluated_share"]:>7.2f}% '
+            f'{item["latency_p50_ms"]:>7.3f} {item["latency_p99_ms"]:>7.3f} '
+            f'{100 * item["latency_under_2ms_share"]:>6.2f}% {item["latency_max_ms"]:>7.2f} '
+            f'{item["node_cpu_cores"]:>6.3f} {item["node_callback_mean_us"]:>6.0f} '
+            f'{item["publisher_cpu_cores"]:>5.2f} {item["receiver_cpu_cores"]:>5.2f}')
+    return '\n'.join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--rates', type=float, nargs='+', default=list(DEFAULT_RATES))
+    parser.add_argument('--duration', type=float, default=DEFAULT_DURATION_S)
+    parser.add_argument('--cases', nargs='+', default=list(DEFAULT_CASES),
+                        help='publisher/subscription reliability pairs, e.g. reliable/best_effort')
+    parser.add_argument('--domain-id', type=int,
+                        default=int(os.environ.get('BENCH_ROS_DOMAIN_ID', DEFAULT_DOMAIN_ID)))
+    parser.add_argument('--executors', nargs='+', default=['events'],
+                        choices=['events', 'single'], help='executor(s) of the node process')
+    parser.add_argument('--json', action='store_true', help='print the results as JSON')
+    parser.add_argument('--no-probe', action='store_true',
+                        help='skip the scheduling probe run before the cases')
+    args = parser.parse_args(argv)
+    probe = None if args.no_probe else probe_scheduling()
+    if probe is not None:
+        print(_probe_text(probe), file=sys.stderr, flush=True)
+    results = []
+    for executor_name in args.executors:
+        for case in args.cases:
+            publisher_reliability, subscription_reliability = case.split('/')
+            for rate in args.rates:
+                result = run_case(rate, args.duration, publisher_reliability,
+                                  subscription_reliability, args.domain_id, executor_name)
+                results.append(result)
+                print(format_table([result]).splitlines()[-1], file=sys.stderr, flush=True)
+    if args.json:
+        print(json.dumps({'probe': probe, 'cases': results}, indent=2))
+    else:
+        if probe is not None:
+            print(_probe_text(probe))
+        print(format_table(results))
+    return 0
+
+
+def _probe_text(probe: dict[str, Any]) -> str:
+    return (f'scheduling probe (1 kHz sleep loop, {probe["probe_duration_s"]:.0f} s, nothing '
+            f'else running): wake-up late p50 {probe["wakeup_late_p50_ms"]:.3f} ms, p99 '
+            f'{probe["wakeup_late_p99_ms"]:.2f} ms, max {probe["wakeup_late_max_ms"]:.1f} ms, '
+            f'{probe["stalls_over_10ms"]} stalls > 10 ms')
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,96 @@
+"""Core results as ROS messages: torque JointStates, the effort command, attachments, diagnostics.
+
+The torque messages are built once per model (names set once) and only their header and effort
+are replaced per evaluation: publishing serialises the message at once, so reusing it is safe
+and keeps the hot path to two attribute assignments per topic.
+"""
+
+from __future__ import annotations
+
+from array import array
+from typing import Sequence
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, Header, MultiArrayDimension, String
+
+from spring_balance_ros.core import springs_to_yaml
+from spring_balance_ros.node.diagnostics import BalanceReport
+
+#: Evaluation field published on each ``~/<topic>`` (the topic is named like the field).
+TORQUE_FIELDS = (
+    'gravity_torque', 'spring_torque', 'residual_torque', 'counter_torque', 'joint_efficiency')
+SYSTEM_EFFICIENCY_TOPIC = 'system_efficiency'
+
+
+def joint_state_template(joint_names: Sequence[str]) -> JointState:
+    """A JointState with ``name`` set to the model joints and empty position and velocity."""
+    message = JointState()
+    message.name = list(joint_names)
+    return message
+
+
+def fill_joint_state(message: JointState, header: Header, values: np.ndarray) -> JointState:
+    """Put ``values`` into ``message.effort`` and ``header`` (copied from the input) on it."""
+    message.header = header
+    message.effort = array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return message
+
+
+def evaluation_joint_state(joint_names: Sequence[str], header: Header,
+                           values: np.ndarray) -> JointState:
+    """A new JointState carrying ``values`` in ``effort`` (for one-off use, e.g. tools)."""
+    return fill_joint_state(joint_state_template(joint_names), header, values)
+
+
+def float64(value: float) -> Float64:
+    return Float64(data=float(value))
+
+
+class EffortCommandLayout:
+    """Residual torque in a controller's joint order, 0 for joints the model does not have.
+
+    Parameters
+    ----------
+    model_joints
+        The model joints in model order.
+    command_joints
+        The controller's joints (None: model order).
+    """
+
+    def __init__(self, model_joints: Sequence[str], command_joints: Sequence[str] | None) -> None:
+        self.command_joints = tuple(model_joints if command_joints is None else command_joints)
+        index = {name: position for position, name in enumerate(model_joints)}
+        count = len(model_joints)
+        # Unknown joints read the extra zero appended after the model's values.
+        self._take = np.array([index.get(name, count) for name in self.command_joints],
+                              dtype=np.intp)
+        self._padded = np.zeros(count + 1)
+        self.unknown_joints = tuple(name for name in self.command_joints if name not in index)
+        self._message = Float64MultiArray()
+        self._message.layout.dim = [MultiArrayDimension(
+            label='joints', size=len(self.command_joints), stride=len(self.command_joints))]
+
+    def fill(self, residual: np.ndarray) -> Float64MultiArray:
+        """The command message for one residual (reused between calls)."""
+        self._padded[:-1] = residual
+        self._message.data = array('d', self._padded[self._take].tobytes())
+        return self._message
+
+
+def attachments_message(springs: Sequence[object]) -> String:
+    """``~/attachments``: the YAML of the springs in use."""
+    return String(data=springs_to_yaml(springs))  # type: ignore[arg-type]
+
+
+def diagnostic_array(report: BalanceReport, *, name: str, hardware_id: str,
+                     stamp: Time) -> DiagnosticArray:
+    """One DiagnosticArray holding the balance status."""
+    status = DiagnosticStatus(
+        level=bytes([report.level]), name=name, message=report.message, hardware_id=hardware_id,
+        values=[KeyValue(key=key, value=value) for key, value in report.values])
+    array_message = DiagnosticArray(status=[status])
+    array_message.header.stamp = stamp
+    return array_message

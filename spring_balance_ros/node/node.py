@@ -1,0 +1,503 @@
+"""``SpringBalanceNode``: joint_states in; torques, efficiency, attachments and diagnostics out.
+
+A thin adapter: parameters -> config -> core model; each joint state -> ``model.evaluate`` ->
+messages. The interfaces are DESIGN.md section 6 (topics relative to the node's namespace, ``~``
+the node name ``spring_balance``):
+
+- subscribes ``joint_states`` (best effort by default, so that reliable and best-effort
+  publishers are both received; ``qos_overrides./<ns>/joint_states.subscription.*`` to change
+  it) and, when neither the config nor the ``robot_description`` parameter gives the robot,
+  ``robot_description`` (std_msgs/String, transient local);
+- publishes ``~/gravity_torque``, ``~/spring_torque``, ``~/residual_torque``,
+  ``~/counter_torque``, ``~/joint_efficiency`` (sensor_msgs/JointState, value in ``effort``,
+  header copied from the input), ``~/system_efficiency`` (std_msgs/Float64), optionally
+  ``~/effort_command`` (std_msgs/Float64MultiArray), ``~/attachments`` (std_msgs/String,
+  transient local) and ``/diagnostics``.
+
+Every callback catches every exception (counted as ``callback errors`` in diagnostics), so no
+bad input can stop the executor. The model is held in one ``ActiveModel`` that is replaced as a
+whole, between two messages, when the payload or the robot description changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+import sys
+import time
+from typing import Any, Sequence
+
+from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos_overriding_options import QoSOverridingOptions
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+
+from spring_balance_ros import resources
+from spring_balance_ros.core import (
+    BalanceConfig, BalanceModel, ConfigError, Evaluation, load_config, Payload,
+    SpringBalanceError)
+from spring_balance_ros.node import parameters as params
+from spring_balance_ros.node.diagnostics import (
+    balance_report, BalanceReport, BalanceStatistics, ModelSummary, residual_thresholds,
+    ResidualThresholds)
+from spring_balance_ros.node.joint_state_merger import JointStateMerger, Rejection
+from spring_balance_ros.node.messages import (
+    attachments_message, diagnostic_array, EffortCommandLayout, fill_joint_state, float64,
+    joint_state_template, SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
+from spring_balance_ros.node.throttle import ReasonThrottle
+
+NODE_NAME = 'spring_balance'
+JOINT_STATES_TOPIC = 'joint_states'
+ROBOT_DESCRIPTION_TOPIC = 'robot_description'
+DIAGNOSTICS_TOPIC = '/diagnostics'
+ATTACHMENTS_TOPIC = '~/attachments'
+EFFORT_COMMAND_TOPIC = '~/effort_command'
+
+#: joint_states: best effort receives reliable and best-effort publishers alike; 100 messages
+#: of history bridge 100 ms of executor hiccups at 1 kHz.
+JOINT_STATES_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE)
+#: robot_description and ~/attachments: latched, as robot_state_publisher does.
+LATCHED_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Outputs and /diagnostics: reliable (serves reliable and best-effort subscribers), volatile.
+OUTPUT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE)
+
+_CALLBACK_ERROR = 'callback_error'
+_THRESHOLD_FALLBACK = 'using the fraction-based thresholds'
+
+
+def default_config_path() -> Path:
+    """The package's ``config/default.yaml`` (installed, or in the source tree).
+
+    ``resources.config_path`` asks the ament index first, which raises OSError rather than
+    PackageNotFoundError when ``AMENT_PREFIX_PATH`` is unset (a plain venv); the other places are
+    tried here in that case.
+    """
+    try:
+        return resources.config_path()
+    except OSError:
+        candidates = (Path(sys.prefix) / 'share' / resources.PACKAGE_NAME,
+                      Path(resources.__file__).resolve().parent.parent)
+        for candidate in candidates:
+            path = candidate / 'config' / 'default.yaml'
+            if path.is_file():
+                return path
+        raise ConfigError(
+            f'config_file is not set and the package default config was not found (looked in '
+            f'{", ".join(str(candidate) for candidate in candidates)})') from None
+
+
+def payload_text(payload: Payload | None) -> str:
+    """``'link4: 2 kg at (0.15, 0, 0) m'``, or ``'none'``."""
+    if payload is None or payload.mass == 0.0:
+        return 'none'
+    com = ', '.join(f'{value:g}' for value in payload.com)
+    return f'{payload.link}: {payload.mass:g} kg at ({com}) m'
+
+
+@dataclass(frozen=True)
+class ActiveModel:
+    """The model in use and everything derived from it; replaced as a whole.
+
+    Attributes
+    ----------
+    model
+        The core model.
+    source
+        Where its robot came from.
+    merger
+        Merged joint positions for its joints.
+    torque_outputs
+        ``(publisher, evaluation field, reused message)`` per torque topic.
+    effort_command
+        The effort command layout, or None when ``effort_command.enabled`` is false.
+    thresholds
+        Residual thresholds for diagnostics.
+    summary
+        The model part of the diagnostics report.
+    warnings
+        Configuration problems shown in diagnostics (unknown effort command joints, thresholds
+        that did not fit the model).
+    """
+
+    model: BalanceModel
+    source: str
+    merger: JointStateMerger
+    torque_outputs: tuple[tuple[Any, str, JointState], ...]
+    effort_command: EffortCommandLayout | None
+    thresholds: ResidualThresholds
+    summary: ModelSummary
+    warnings: tuple[str, ...]
+
+    @property
+    def link_names(self) -> tuple[str, ...]:
+        return self.model.robot.link_names
+
+
+class SpringBalanceNode(Node):
+    """The spring balance node (name ``spring_balance``).
+
+    Parameters
+    ----------
+    node_options
+        Passed to ``rclpy.node.Node`` (``context``, ``namespace``, ``parameter_overrides``,
+        ``cli_args``, ...).
+
+    Raises
+    ------
+    ConfigError
+        A config file, payload or robot description that cannot be used at start.
+    rclpy.exceptions.ParameterException
+        A parameter override outside its descriptor's range or of the wrong type.
+    """
+
+    def __init__(self, **node_options: Any) -> None:
+        super().__init__(NODE_NAME, **node_options)
+        try:
+            self._start()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    # -- start ------------------------------------------------------------------------------
+
+    def _start(self) -> None:
+        self._statistics = BalanceStatistics(0, time.monotonic())
+        self._throttle = ReasonThrottle()
+        self._active: ActiveModel | None = None
+        self._description_error: str | None = None
+        self._description_text: str | None = None
+        self._complete_count = 0
+        self.last_evaluation: Evaluation | None = None
+        self.last_report: BalanceReport | None = None
+
+        config_file = params.declare_config_file(self) or str(default_config_path())
+        self.config: BalanceConfig = load_config(config_file)
+        self._settings = params.declare_parameters(self, self.config.payload)
+        try:
+            self._payload = params.validate_payload(self._settings, None)
+        except ValueError as err:
+            raise ConfigError(f'parameters: {err}') from err
+
+        self._torque_publishers = {field: self.create_publisher(JointState, f'~/{field}',
+                                                                OUTPUT_QOS)
+                                   for field in TORQUE_FIELDS}
+        self._efficiency_publisher = self.create_publisher(
+            Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}', OUTPUT_QOS)
+        self._effort_publisher = (
+            self.create_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC, OUTPUT_QOS)
+            if self._settings.effort_command_enabled else None)
+        self._attachments_publisher = self.create_publisher(
+            String, ATTACHMENTS_TOPIC, LATCHED_QOS)
+        self._diagnostics_publisher = self.create_publisher(
+            DiagnosticArray, DIAGNOSTICS_TOPIC, OUTPUT_QOS)
+
+        description = str(self.get_parameter(params.ROBOT_DESCRIPTION).value)
+        self._description_subscription = None
+        if self.config.urdf_path is not None:
+            self._install_model(self._build_model(None, None, self._payload),
+                                str(self.config.urdf_path))
+        elif description:
+            source = 'robot_description parameter'
+            self._install_model(self._build_model(description, source, self._payload), source)
+            self._description_text = description
+        else:
+            self._description_subscription = self.create_subscription(
+                String, ROBOT_DESCRIPTION_TOPIC, self._on_robot_description, LATCHED_QOS)
+            self.get_logger().info(
+                f'{self.config.source} has no robot.urdf: waiting for '
+                f'{self._description_subscription.topic_name}')
+        self._attachments_publisher.publish(attachments_message(self.config.springs))
+
+        self._joint_state_subscription = self.create_subscription(
+            JointState, JOINT_STATES_TOPIC, self._on_joint_state, JOINT_STATES_QOS,
+            qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self._diagnostics_timer = self.create_timer(
+            self._settings.diagnostics_period_s, self._on_diagnostics_timer)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _build_model(self, urdf_xml: str | None, source: str | None,
+                     payload: Payload | None) -> BalanceModel:
+        """A model of the config's springs on the given robot (raises ConfigError)."""
+        return self.config.with_payload(payload).build_model(urdf_xml, source=source)
+
+    # -- public API -------------------------------------------------------------------------
+
+    @property
+    def model(self) -> BalanceModel | None:
+        """The model in use (None while waiting for a robot description)."""
+        return None if self._active is None else self._active.model
+
+    @property
+    def payload(self) -> Payload | None:
+        """The payload of the parameters ``payload.*`` (None: no payload)."""
+        return self._payload
+
+    @property
+    def description_error(self) -> str | None:
+        """Why the latest robot description was rejected (None if it was not)."""
+        return self._description_error
+
+    def replace_model(self, model: BalanceModel, source: str | None = None) -> None:
+        """Use ``model`` from the next message on (e.g. re-tuned springs).
+
+        Joint values merged so far are kept for joints of the same name, and ``~/attachments``
+        is republished when the springs differ.
+        """
+        previous = self._active
+        self._install_model(model, source or (previous.source if previous else 'replaced'))
+        if previous is None or previous.model.springs != model.springs:
+            self._attachments_publisher.publish(attachments_message(model.springs))
+
+    def publish_diagnostics(self) -> BalanceReport:
+        """Close the current report period and publish it now (the timer does this)."""
+        now = time.monotonic()
+        report = self._report(self._statistics.take_window(now))
+        self._diagnostics_publisher.publish(diagnostic_array(
+            report, name=f'{self.get_name()}: balance', hardware_id=self._hardware_id(),
+            stamp=self.get_clock().now().to_msg()))
+        self.last_report = report
+        return report
+
+    # -- model ------------------------------------------------------------------------------
+
+    def _install_model(self, model: BalanceModel, source: str) -> None:
+        settings = self._settings
+        previous = self._active
+        merger = JointStateMerger(model.joint_names, max_entries=settings.max_entries)
+        if previous is not None:
+            merger.adopt(previous.merger)
+        warnings = []
+        thresholds, threshold_warning = self._thresholds_for(model, settings)
+        if threshold_warning:
+            warnings.append(threshold_warning)
+        effort_command = None
+        if settings.effort_command_enabled:
+            effort_command = EffortCommandLayout(model.joint_names,
+                                                 settings.effort_command_joints)
+            if effort_command.unknown_joints:
+                warnings.append(f'effort_command.joints not in the model (commanded 0): '
+                                f'{", ".join(effort_command.unknown_joints)}')
+        summary = ModelSummary(
+            joint_names=model.joint_names,
+            joint_units=tuple('N' if joint.kind == 'prismatic' else 'N m'
+                              for joint in model.robot.actuated_joints),
+            source=source,
+            payload=payload_text(model.robot.payload),
+            springs=model.spring_names,
+            split_excluded=dict(model.split_excluded),
+        )
+        torque_outputs = tuple((self._torque_publishers[field], field,
+                                joint_state_template(model.joint_names))
+                               for field in TORQUE_FIELDS)
+        self._statistics.set_joint_count(len(model.joint_names), time.monotonic())
+        self._active = ActiveModel(model, source, merger, torque_outputs, effort_command,
+                                   thresholds, summary, tuple(warnings))
+        for warning in warnings:
+            self.get_logger().warning(warning)
+        self.get_logger().info(
+            f'model from {source}: joints {", ".join(model.joint_names)}; springs '
+            f'{", ".join(model.spring_names) or "none"}; payload {summary.payload}')
+
+    @staticmethod
+    def _thresholds_for(model: BalanceModel, settings: params.NodeSettings
+                        ) -> tuple[ResidualThresholds, str | None]:
+        """Thresholds for ``model``; on a mismatch, the fraction-based ones and a warning."""
+        limits = [joint.effort_limit for joint in model.robot.actuated_joints]
+        options = {'warn_fraction': settings.warn_fraction,
+                   'error_fraction': settings.error_fraction}
+        try:
+            return residual_thresholds(limits, warn_absolute=settings.warn_absolute,
+                                       error_absolute=settings.error_absolute, **options), None
+        except ValueError as err:
+            return residual_thresholds(limits, **options), f'{err}; {_THRESHOLD_FALLBACK}'
+
+    def _hardware_id(self) -> str:
+        if self._active is None:
+            return ''
+        return str(self._active.model.robot.base_model.name)
+
+    # -- callbacks --------------------------------------------------------------------------
+
+    def _on_joint_state(self, message: JointState) -> None:
+        """The hot path: merge, evaluate, publish, fold into the statistics."""
+        statistics = self._statistics
+        try:
+            statistics.record_received(time.monotonic())
+            active = self._active
+            if active is None:
+                statistics.record_without_model()
+                return
+            merger = active.merger
+            rejection = merger.merge(message.name, message.position)
+            if rejection is not None:
+                self._drop(rejection)
+                return
+            if not merger.complete:
+                statistics.record_incomplete()
+                return
+            self._complete_count += 1
+            if (self._complete_count - 1) % self._settings.evaluate_every:
+                statistics.record_skipped()
+                return
+            evaluation = active.model.evaluate(merger.positions)
+            header = message.header
+            for publisher, field, template in active.torque_outputs:
+                publisher.publish(fill_joint_state(template, header, getattr(evaluation, field)))
+            efficiency = float(evaluation.system_efficiency)
+            self._efficiency_publisher.publish(float64(efficiency))
+            if active.effort_command is not None and self._effort_publisher is not None:
+                self._effort_publisher.publish(
+                    active.effort_command.fill(evaluation.residual_torque))
+            statistics.record_evaluation(evaluation.residual_torque, evaluation.counter_torque,
+                                         efficiency)
+            self.last_evaluation = evaluation
+        except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
+            self._callback_failed('joint_states', err)
+
+    def _drop(self, rejection: Rejection) -> None:
+        self._statistics.record_dropped(rejection.reason)
+        held_back = self._throttle.check(rejection.reason)
+        if held_back is not None:
+            more = (f' ({held_back} more dropped for this reason since the last warning)'
+                    if held_back else '')
+            self.get_logger().warning(
+                f'dropped a joint_states message ({rejection.reason}): {rejection.detail}{more}')
+
+    def _callback_failed(self, where: str, err: Exception) -> None:
+        try:
+            self._statistics.record_callback_error()
+            held_back = self._throttle.check(f'{_CALLBACK_ERROR}:{where}')
+            if held_back is not None:
+                more = f' ({held_back} more since the last report)' if held_back else ''
+                self.get_logger().error(
+                    f'{where} callback failed: {type(err).__name__}: {err}{more}')
+        except Exception:  # noqa: BLE001
+            pass
+
+    def _on_robot_description(self, message: String) -> None:
+        try:
+            text = message.data
+            if self._active is not None and text == self._description_text:
+                self._description_error = None  # the latest description is the one in use
+                return
+            self._load_description(text, 'robot_description topic')
+        except Exception as err:  # noqa: BLE001
+            self._callback_failed('robot_description', err)
+
+    def _load_description(self, text: str, source: str) -> bool:
+        """Parse a new description; keep the old model (and say why) if it fails."""
+        try:
+            model = self._build_model(text, source, self._payload)
+        except SpringBalanceError as err:
+            self._description_error = str(err)
+            kept = ('keeping the previous model' if self._active is not None
+                    else 'no model yet')
+            self.get_logger().error(f'rejected the robot description from {source} ({kept}): '
+                                    f'{err}')
+            return False
+        self._description_error = None
+        self._description_text = text
+        self._install_model(model, source)
+        return True
+
+    def _on_diagnostics_timer(self) -> None:
+        try:
+            self.publish_diagnostics()
+        except Exception as err:  # noqa: BLE001
+            self._callback_failed('diagnostics', err)
+
+    def _report(self, window: Any) -> BalanceReport:
+        active = self._active
+        summary = None
+        if active is not None:
+            summary = replace(active.summary, missing_joints=active.merger.missing_joints,
+                              evaluate_every=self._settings.evaluate_every)
+        return balance_report(
+            window, model=summary, thresholds=None if active is None else active.thresholds,
+            stale_timeout_s=self._settings.stale_timeout_s,
+            description_error=self._description_error,
+            warnings=() if active is None else active.warnings)
+
+    # -- parameters -------------------------------------------------------------------------
+
+    def _on_set_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
+        try:
+            reason = self._apply_parameters(parameters)
+        except Exception as err:  # noqa: BLE001
+            reason = f'internal error: {type(err).__name__}: {err}'
+        if reason:
+            self.get_logger().warning(f'rejected parameter change: {reason}')
+            return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _apply_parameters(self, parameters: Sequence[Parameter]) -> str | None:
+        """Validate a change as a whole and apply it; return the reason if it is rejected."""
+        changed = {parameter.name: parameter.value for parameter in parameters
+                   if parameter.name in params.SPECS_BY_NAME}
+        if not changed:
+            return None
+        values = params.parameter_values(self)
+        values.update(changed)
+        settings = params.read_settings(values)
+        active = self._active
+        new_description = changed.get(params.ROBOT_DESCRIPTION)
+        if new_description and self.config.urdf_path is not None:
+            return (f'robot_description is not used: {self.config.source} sets robot.urdf '
+                    f'({self.config.urdf_path})')
+        link_names = None if active is None or new_description else active.link_names
+        try:
+            payload = params.validate_payload(settings, link_names)
+        except ValueError as err:
+            return str(err)
+
+        new_model = None
+        source = None
+        if new_description and new_description != self._description_text:
+            source = 'robot_description parameter'
+            try:
+                new_model = self._build_model(new_description, source, payload)
+            except SpringBalanceError as err:
+                return f'robot_description rejected, previous model kept: {err}'
+        elif active is not None and any(name in changed for name in params.PAYLOAD_PARAMETERS):
+            if payload != active.model.robot.payload:
+                try:
+                    new_model = active.model.with_payload(payload)
+                except SpringBalanceError as err:
+                    return f'payload rejected: {err}'
+        threshold_model = new_model if new_model is not None else (
+            None if active is None else active.model)
+        thresholds = None
+        if threshold_model is not None and any(
+                name in changed for name in params.THRESHOLD_PARAMETERS):
+            limits = [joint.effort_limit for joint in threshold_model.robot.actuated_joints]
+            try:
+                thresholds = residual_thresholds(
+                    limits, warn_fraction=settings.warn_fraction,
+                    error_fraction=settings.error_fraction,
+                    warn_absolute=settings.warn_absolute, error_absolute=settings.error_absolute)
+            except ValueError as err:
+                return str(err)
+
+        self._settings = settings
+        self._payload = payload
+        if active is not None:
+            active.merger.max_entries = settings.max_entries
+            if thresholds is not None and new_model is None:
+                self._active = replace(active, thresholds=thresholds, warnings=tuple(
+                    warning for warning in active.warnings if _THRESHOLD_FALLBACK not in warning))
+        if new_model is not None:
+            if source is not None:
+                self._description_text = new_description
+                self._description_error = None
+            self._install_model(new_model, source or (active.source if active else 'parameters'))
+        return None

@@ -1,0 +1,260 @@
+"""The node's parameters: names, defaults, descriptors with ranges, and typed settings.
+
+Everything a user can set is declared from ``PARAMETER_SPECS`` (one table, also the source of the
+README's parameter list). ``payload.*`` defaults come from the config file, so they are declared
+after it is read. ``read_settings`` turns the current values into a typed ``NodeSettings`` and
+``validate_payload`` checks a payload with a reason a user can act on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Any, Mapping, Sequence
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import ParameterType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from spring_balance_ros.core import Payload
+from spring_balance_ros.node.diagnostics import DEFAULT_ERROR_FRACTION, DEFAULT_WARN_FRACTION
+from spring_balance_ros.node.joint_state_merger import DEFAULT_MAX_ENTRIES
+
+CONFIG_FILE = 'config_file'
+ROBOT_DESCRIPTION = 'robot_description'
+PAYLOAD_LINK = 'payload.link'
+PAYLOAD_MASS = 'payload.mass'
+PAYLOAD_COM = 'payload.com'
+PAYLOAD_PARAMETERS = (PAYLOAD_LINK, PAYLOAD_MASS, PAYLOAD_COM)
+EVALUATE_EVERY = 'evaluate_every'
+MAX_ENTRIES = 'joint_states.max_entries'
+DIAGNOSTICS_PERIOD = 'diagnostics.period'
+STALE_TIMEOUT = 'diagnostics.stale_timeout'
+WARN_FRACTION = 'diagnostics.residual_warn_fraction'
+ERROR_FRACTION = 'diagnostics.residual_error_fraction'
+WARN_ABSOLUTE = 'diagnostics.residual_warn'
+ERROR_ABSOLUTE = 'diagnostics.residual_error'
+THRESHOLD_PARAMETERS = (WARN_FRACTION, ERROR_FRACTION, WARN_ABSOLUTE, ERROR_ABSOLUTE)
+EFFORT_COMMAND_ENABLED = 'effort_command.enabled'
+EFFORT_COMMAND_JOINTS = 'effort_command.joints'
+
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL,
+    int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE,
+    str: ParameterType.PARAMETER_STRING,
+}
+
+
+@dataclass(frozen=True)
+class ParameterSpec:
+    """One declared parameter.
+
+    Attributes
+    ----------
+    name, description
+        As shown by ``ros2 param describe``.
+    default
+        Default value; a ``Parameter.Type`` for an array parameter that is unset by default.
+    type_
+        ``rcl_interfaces/ParameterType`` value.
+    read_only
+        Only settable at start (``--ros-args -p`` or a parameter file).
+    integer_range, float_range
+        Inclusive ``(from, to)`` for the descriptor.
+    constraints
+        ``additional_constraints`` text.
+    """
+
+    name: str
+    default: Any
+    type_: int
+    description: str
+    read_only: bool = False
+    integer_range: tuple[int, int] | None = None
+    float_range: tuple[float, float] | None = None
+    constraints: str = ''
+
+    def descriptor(self) -> ParameterDescriptor:
+        descriptor = ParameterDescriptor(
+            name=self.name, type=self.type_, description=self.description,
+            read_only=self.read_only, additional_constraints=self.constraints)
+        if self.integer_range is not None:
+            descriptor.integer_range = [IntegerRange(
+                from_value=self.integer_range[0], to_value=self.integer_range[1], step=0)]
+        if self.float_range is not None:
+            descriptor.floating_point_range = [FloatingPointRange(
+                from_value=self.float_range[0], to_value=self.float_range[1], step=0.0)]
+        return descriptor
+
+
+def _spec(name: str, default: Any, description: str, **options: Any) -> ParameterSpec:
+    if isinstance(default, Parameter.Type):
+        type_ = default.value
+    elif isinstance(default, list):
+        type_ = (ParameterType.PARAMETER_DOUBLE_ARRAY if all(isinstance(item, float)
+                                                             for item in default)
+                 else ParameterType.PARAMETER_STRING_ARRAY)
+    else:
+        type_ = _TYPES[type(default)]
+    return ParameterSpec(name, default, type_, description, **options)
+
+
+CONFIG_FILE_SPEC = _spec(
+    CONFIG_FILE, '',
+    "YAML config (robot, workspace, payload, springs); empty: the package's "
+    'config/default.yaml.', read_only=True)
+
+# Declared after the config file is read (payload defaults come from it).
+PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
+    _spec(ROBOT_DESCRIPTION, '',
+          'URDF text, used when the config has no robot.urdf; empty: take the '
+          'robot_description topic (transient local). A new value is parsed first and rejected '
+          'with the reason if it fails.'),
+    _spec(PAYLOAD_LINK, '',
+          "Link carrying the payload (default: the config's payload.link); empty: no payload."),
+    _spec(PAYLOAD_MASS, 0.0,
+          "Payload mass in kg (default: the config's). Changes the model at run time.",
+          constraints='finite, >= 0 kg; needs payload.link when > 0'),
+    _spec(PAYLOAD_COM, [0.0, 0.0, 0.0],
+          'Payload centre of mass [x, y, z] in m in the payload link frame (default: the '
+          "config's).", constraints='3 finite numbers'),
+    _spec(EVALUATE_EVERY, 1,
+          'Evaluate and publish for every Nth complete joint state (1: every message).',
+          integer_range=(1, 100000)),
+    _spec(MAX_ENTRIES, DEFAULT_MAX_ENTRIES,
+          'joint_states messages with more names or positions than this are dropped '
+          '(too_many_entries).', integer_range=(1, 1000000)),
+    _spec(DIAGNOSTICS_PERIOD, 1.0, 'Seconds between two /diagnostics reports.',
+          read_only=True, float_range=(0.01, 3600.0)),
+    _spec(STALE_TIMEOUT, 1.0, 'Seconds without joint_states after which the status is STALE.',
+          float_range=(0.001, 3600.0)),
+    _spec(WARN_FRACTION, DEFAULT_WARN_FRACTION,
+          'WARN when abs(residual) of a joint exceeds this fraction of its URDF effort limit.',
+          float_range=(1e-6, 100.0)),
+    _spec(ERROR_FRACTION, DEFAULT_ERROR_FRACTION,
+          'ERROR when abs(residual) of a joint exceeds this fraction of its URDF effort limit.',
+          float_range=(1e-6, 100.0)),
+    _spec(WARN_ABSOLUTE, [0.0],
+          'Absolute WARN thresholds in N m (N for prismatic joints): one value for all joints or '
+          'one per model joint in model order; a value > 0 replaces the fraction-based '
+          'threshold, 0 keeps it.', constraints='1 or n finite numbers'),
+    _spec(ERROR_ABSOLUTE, [0.0],
+          'Absolute ERROR thresholds, as diagnostics.residual_warn.',
+          constraints='1 or n finite numbers'),
+    _spec(EFFORT_COMMAND_ENABLED, False,
+          'Publish ~/effort_command (std_msgs/Float64MultiArray, the residual torque) as gravity '
+          'feed-forward for a ros2_control JointGroupEffortController.', read_only=True),
+    _spec(EFFORT_COMMAND_JOINTS, Parameter.Type.STRING_ARRAY,
+          "Joint order of ~/effort_command (the controller's joints); unset: model order. A "
+          'joint the model does not have gets 0.', read_only=True),
+)
+SPECS_BY_NAME = {spec.name: spec for spec in (CONFIG_FILE_SPEC,) + PARAMETER_SPECS}
+
+
+@dataclass(frozen=True)
+class NodeSettings:
+    """The typed values of the parameters (except the config file and the description)."""
+
+    payload_link: str
+    payload_mass: float
+    payload_com: tuple[float, ...]
+    evaluate_every: int
+    max_entries: int
+    diagnostics_period_s: float
+    stale_timeout_s: float
+    warn_fraction: float
+    error_fraction: float
+    warn_absolute: tuple[float, ...]
+    error_absolute: tuple[float, ...]
+    effort_command_enabled: bool
+    effort_command_joints: tuple[str, ...] | None
+
+
+def declare_config_file(node: Node) -> str:
+    """Declare ``config_file`` and return its value."""
+    return str(node.declare_parameter(
+        CONFIG_FILE, CONFIG_FILE_SPEC.default, CONFIG_FILE_SPEC.descriptor()).value)
+
+
+def declare_parameters(node: Node, payload: Payload | None) -> NodeSettings:
+    """Declare every other parameter (payload defaults from ``payload``); return the settings.
+
+    Raises
+    ------
+    rclpy.exceptions.InvalidParameterValueException, InvalidParameterTypeException
+        An override that does not fit its descriptor (e.g. ``evaluate_every:=0``).
+    """
+    defaults: dict[str, Any] = {}
+    if payload is not None:
+        defaults = {PAYLOAD_LINK: payload.link, PAYLOAD_MASS: float(payload.mass),
+                    PAYLOAD_COM: [float(value) for value in payload.com]}
+    node.declare_parameters('', [
+        (spec.name, defaults.get(spec.name, spec.default), spec.descriptor())
+        for spec in PARAMETER_SPECS])
+    return read_settings(parameter_values(node))
+
+
+def parameter_values(node: Node) -> dict[str, Any]:
+    """Current values of the declared parameters, by name."""
+    return {spec.name: node.get_parameter_or(spec.name).value for spec in PARAMETER_SPECS}
+
+
+def read_settings(values: Mapping[str, Any]) -> NodeSettings:
+    """Typed settings from parameter values (``parameter_values`` plus proposed changes)."""
+    joints = values[EFFORT_COMMAND_JOINTS]
+    com = values[PAYLOAD_COM]
+    return NodeSettings(
+        payload_link=str(values[PAYLOAD_LINK]),
+        payload_mass=float(values[PAYLOAD_MASS]),
+        payload_com=tuple(float(item) for item in com) if com is not None else (),
+        evaluate_every=int(values[EVALUATE_EVERY]),
+        max_entries=int(values[MAX_ENTRIES]),
+        diagnostics_period_s=float(values[DIAGNOSTICS_PERIOD]),
+        stale_timeout_s=float(values[STALE_TIMEOUT]),
+        warn_fraction=float(values[WARN_FRACTION]),
+        error_fraction=float(values[ERROR_FRACTION]),
+        warn_absolute=tuple(float(item) for item in values[WARN_ABSOLUTE] or ()),
+        error_absolute=tuple(float(item) for item in values[ERROR_ABSOLUTE] or ()),
+        effort_command_enabled=bool(values[EFFORT_COMMAND_ENABLED]),
+        effort_command_joints=None if joints is None else tuple(str(item) for item in joints),
+    )
+
+
+def validate_payload(settings: NodeSettings, link_names: Sequence[str] | None
+                     ) -> Payload | None:
+    """The payload the settings describe, or None for no payload.
+
+    Parameters
+    ----------
+    settings
+        Proposed settings.
+    link_names
+        Links of the model in use, or None when no model is loaded yet (the link is then checked
+        when the robot description arrives).
+
+    Raises
+    ------
+    ValueError
+        With a reason naming the parameter and the value.
+    """
+    mass = settings.payload_mass
+    if not math.isfinite(mass):
+        raise ValueError(f'{PAYLOAD_MASS} must be finite, got {mass!r}')
+    if mass < 0.0:
+        raise ValueError(f'{PAYLOAD_MASS} must be >= 0 kg, got {mass:g}')
+    com = settings.payload_com
+    if len(com) != 3 or not all(math.isfinite(value) for value in com):
+        raise ValueError(f'{PAYLOAD_COM} must be 3 finite numbers [x, y, z] in m, got '
+                         f'{list(com)!r}')
+    link = settings.payload_link
+    if not link:
+        if mass > 0.0:
+            raise ValueError(f'{PAYLOAD_MASS} is {mass:g} kg but {PAYLOAD_LINK} is empty; set '
+                             f'the link that carries it')
+        return None
+    if link_names is not None and link not in link_names:
+        raise ValueError(f'{PAYLOAD_LINK}: unknown link {link!r} (links: '
+                         f'{", ".join(link_names)})')
+    return Payload(link=link, mass=mass, com=(com[0], com[1], com[2]))

@@ -1,0 +1,121 @@
+"""``/diagnostics`` from the node on a real graph: OK, WARN, ERROR and STALE, and the timer."""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Iterator
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+import pytest
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+
+from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from spring_balance_ros.node.node import SpringBalanceNode
+
+DOMAIN_ID = 63
+JOINTS = ('joint1', 'joint2', 'joint3')
+PERIOD_S = 0.1
+STALE_TIMEOUT_S = 0.3
+
+
+@pytest.fixture
+def graph() -> Iterator[LocalGraph]:
+    local_graph = LocalGraph(DOMAIN_ID, force_localhost=True)
+    try:
+        yield local_graph
+    finally:
+        local_graph.close()
+
+
+class Rig:
+    """The node with a fast report period, a joint_states publisher and a /diagnostics echo."""
+
+    def __init__(self, graph: LocalGraph, parameters: dict[str, Any] | None = None) -> None:
+        values = {'diagnostics.period': PERIOD_S, 'diagnostics.stale_timeout': STALE_TIMEOUT_S}
+        values.update(parameters or {})
+        self.graph = graph
+        self.node = graph.add(SpringBalanceNode(
+            context=graph.context,
+            parameter_overrides=[Parameter(name, value=value) for name, value in values.items()]))
+        self.diagnostics: Echo[DiagnosticArray] = graph.echo(DiagnosticArray, '/diagnostics')
+        self.publisher = graph.helper.create_publisher(JointState, 'joint_states', 10)
+        assert graph.spin_until(lambda: self.publisher.get_subscription_count() > 0)
+
+    def status_while_publishing(self, q: tuple[float, ...] = (0.2, 0.3, 0.4),
+                                duration_s: float = 0.35) -> DiagnosticStatus:
+        """Publish at 100 Hz for ``duration_s``; return the last status received meanwhile."""
+        self.diagnostics.clear()
+        deadline = time.monotonic() + duration_s
+        while time.monotonic() < deadline:
+            self.publisher.publish(joint_state_message(JOINTS, q))
+            self.graph.spin_for(0.01)
+        assert self.diagnostics.last is not None
+        return self.diagnostics.last.status[0]
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    return {item.key: item.value for item in status.values}
+
+
+def test_ok_with_the_default_thresholds(graph: LocalGraph) -> None:
+    rig = Rig(graph)
+    status = rig.status_while_publishing()
+    assert status.level == DiagnosticStatus.OK, status.message
+    assert status.name == 'spring_balance: balance'
+    assert status.hardware_id
+    report = values(status)
+    assert float(report['input rate [Hz]']) > 30.0
+    assert int(report['evaluated in period']) > 0
+    assert float(report['max abs residual joint1 [N m]']) < 1.0
+    for key in ('rms residual joint3 [N m]', 'max counter-torque joint2 [N m]',
+                'system efficiency', 'mean system efficiency', 'payload', 'springs in use',
+                'messages dropped', 'dropped: non_finite', 'residual thresholds joint1 [N m]'):
+        assert key in report
+    assert report['springs in use'] == 's14, s12, s24, s34'
+
+
+def test_warn_when_the_residual_exceeds_the_warning_threshold(graph: LocalGraph) -> None:
+    rig = Rig(graph, {'diagnostics.residual_warn': [1e-6]})
+    status = rig.status_while_publishing()
+    assert status.level == DiagnosticStatus.WARN
+    assert 'above the warning threshold' in status.message
+
+
+def test_error_when_the_residual_exceeds_the_error_threshold(graph: LocalGraph) -> None:
+    rig = Rig(graph)
+    assert rig.status_while_publishing().level == DiagnosticStatus.OK
+    result = rig.node.set_parameters([Parameter('diagnostics.residual_error', value=[1e-6])])[0]
+    assert result.successful, result.reason
+    status = rig.status_while_publishing()
+    assert status.level == DiagnosticStatus.ERROR
+    assert 'above the error threshold' in status.message
+
+
+def test_error_when_a_payload_unbalances_the_arm(graph: LocalGraph) -> None:
+    rig = Rig(graph, {'diagnostics.residual_error_fraction': 0.02})
+    assert rig.status_while_publishing().level == DiagnosticStatus.OK
+    assert rig.node.set_parameters([Parameter('payload.mass', value=30.0)])[0].successful
+    assert rig.status_while_publishing().level == DiagnosticStatus.ERROR
+
+
+def test_stale_before_and_after_joint_states(graph: LocalGraph) -> None:
+    rig = Rig(graph)
+    assert rig.graph.spin_until(lambda: rig.diagnostics.last is not None)
+    first = rig.diagnostics.last.status[0]
+    assert first.level == DiagnosticStatus.STALE
+    assert 'no joint_states received yet' in first.message
+    assert rig.status_while_publishing().level == DiagnosticStatus.OK
+    rig.diagnostics.clear()
+    rig.graph.spin_for(STALE_TIMEOUT_S + 2 * PERIOD_S)
+    status = rig.diagnostics.last.status[0]
+    assert status.level == DiagnosticStatus.STALE
+    assert 'no joint_states for' in status.message
+
+
+def test_reports_come_at_the_configured_period(graph: LocalGraph) -> None:
+    rig = Rig(graph)
+    rig.graph.spin_for(0.05)
+    rig.diagnostics.clear()
+    rig.graph.spin_for(1.0)
+    assert 7 <= len(rig.diagnostics.messages) <= 12

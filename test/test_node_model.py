@@ -1,0 +1,218 @@
+"""The node's model at run time: robot_description (topic and parameter), payload parameters."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Iterator
+
+import numpy as np
+import pytest
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+import yaml
+
+from spring_balance_ros.core import load_config, Payload
+from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
+
+DOMAIN_ID = 62
+TOLERANCE = 1e-9
+JOINTS = ('joint1', 'joint2', 'joint3')
+Q = np.array([0.3, -0.6, 0.9])
+BROKEN_XML = '<robot name="broken"><link name="link1"></robot'
+WRONG_ROBOT = ('<robot name="other"><link name="base"/><link name="arm"/>'
+               '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
+               '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
+               '</joint></robot>')
+
+
+@pytest.fixture
+def graph() -> Iterator[LocalGraph]:
+    local_graph = LocalGraph(DOMAIN_ID, force_localhost=True)
+    try:
+        yield local_graph
+    finally:
+        local_graph.close()
+
+
+@pytest.fixture(scope='module')
+def urdf_text() -> str:
+    config = load_config(default_config_path())
+    assert config.urdf_path is not None
+    return config.urdf_path.read_text()
+
+
+@pytest.fixture
+def config_without_urdf(tmp_path: Path) -> Path:
+    """The default config with robot.urdf removed (the robot must come from elsewhere)."""
+    raw = yaml.safe_load(default_config_path().read_text())
+    del raw['robot']['urdf']
+    path = tmp_path / 'no_urdf.yaml'
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def start_node(graph: LocalGraph, parameters: dict[str, Any] | None = None
+               ) -> SpringBalanceNode:
+    overrides = [Parameter(name, value=value) for name, value in (parameters or {}).items()]
+    return graph.add(SpringBalanceNode(context=graph.context, parameter_overrides=overrides))
+
+
+def residual_after(graph: LocalGraph, residual: Echo[JointState], publisher: Any,
+                   q: np.ndarray = Q) -> np.ndarray:
+    count = len(residual.messages)
+    publisher.publish(joint_state_message(JOINTS, q))
+    assert graph.spin_until(lambda: len(residual.messages) > count, timeout_s=3.0)
+    return np.asarray(residual.last.effort)
+
+
+def joint_io(graph: LocalGraph) -> tuple[Echo[JointState], Any]:
+    residual = graph.echo(JointState, '/spring_balance/residual_torque')
+    publisher = graph.helper.create_publisher(JointState, 'joint_states', 10)
+    assert graph.spin_until(lambda: publisher.get_subscription_count() > 0)
+    return residual, publisher
+
+
+# -- robot_description --------------------------------------------------------------------
+
+
+def test_robot_description_topic_and_a_broken_description_keeps_the_model(
+        graph: LocalGraph, config_without_urdf: Path, urdf_text: str) -> None:
+    description = graph.helper.create_publisher(String, 'robot_description', LATCHED_QOS)
+    node = start_node(graph, {'config_file': str(config_without_urdf)})
+    assert node.model is None
+    waiting = node.publish_diagnostics()
+    assert waiting.level_name == 'WARN' and 'robot_description' in waiting.message
+    residual, publisher = joint_io(graph)
+    publisher.publish(joint_state_message(JOINTS, Q))
+    graph.spin_for(0.1)
+    assert not residual.messages  # no model, no output
+
+    description.publish(String(data=urdf_text))
+    assert graph.spin_until(lambda: node.model is not None)
+    model = node.model
+    expected = load_config(config_without_urdf).build_model(urdf_text).evaluate(Q)
+    np.testing.assert_allclose(residual_after(graph, residual, publisher),
+                               expected.residual_torque, atol=TOLERANCE)
+
+    for broken in (BROKEN_XML, WRONG_ROBOT):
+        description.publish(String(data=broken))
+        assert graph.spin_until(lambda: node.description_error is not None)
+        assert node.model is model
+        report = node.publish_diagnostics()
+        assert report.level_name == 'WARN'
+        assert 'robot_description rejected, previous model kept' in report.message
+        np.testing.assert_allclose(residual_after(graph, residual, publisher),
+                                   expected.residual_torque, atol=TOLERANCE)
+        description.publish(String(data=urdf_text))  # the same robot again clears the error
+        assert graph.spin_until(lambda: node.description_error is None)
+
+
+def test_a_late_node_gets_the_latched_description(graph: LocalGraph, config_without_urdf: Path,
+                                                  urdf_text: str) -> None:
+    description = graph.helper.create_publisher(String, 'robot_description', LATCHED_QOS)
+    description.publish(String(data=urdf_text))
+    graph.spin_for(0.05)
+    node = start_node(graph, {'config_file': str(config_without_urdf)})
+    assert graph.spin_until(lambda: node.model is not None)
+
+
+def test_broken_description_without_a_model_is_an_error(graph: LocalGraph,
+                                                        config_without_urdf: Path) -> None:
+    description = graph.helper.create_publisher(String, 'robot_description', LATCHED_QOS)
+    node = start_node(graph, {'config_file': str(config_without_urdf)})
+    description.publish(String(data=BROKEN_XML))
+    assert graph.spin_until(lambda: node.description_error is not None)
+    report = node.publish_diagnostics()
+    assert report.level_name == 'ERROR' and 'no usable robot description' in report.message
+
+
+def test_robot_description_parameter(graph: LocalGraph, config_without_urdf: Path,
+                                     urdf_text: str) -> None:
+    node = start_node(graph, {'config_file': str(config_without_urdf),
+                              'robot_description': urdf_text})
+    model = node.model
+    assert model is not None
+    result = node.set_parameters([Parameter('robot_description', value=BROKEN_XML)])[0]
+    assert not result.successful
+    assert 'robot_description rejected, previous model kept' in result.reason
+    assert node.model is model
+    assert node.get_parameter('robot_description').value == urdf_text
+
+
+def test_robot_description_parameter_is_refused_when_the_config_has_a_urdf(
+        graph: LocalGraph, urdf_text: str) -> None:
+    node = start_node(graph)
+    result = node.set_parameters([Parameter('robot_description', value=urdf_text)])[0]
+    assert not result.successful and 'sets robot.urdf' in result.reason
+
+
+# -- payload -----------------------------------------------------------------------------
+
+
+def test_payload_parameters_change_the_model(graph: LocalGraph) -> None:
+    node = start_node(graph)
+    residual, publisher = joint_io(graph)
+    reference = load_config(default_config_path()).build_model()
+    np.testing.assert_allclose(residual_after(graph, residual, publisher),
+                               reference.evaluate(Q).residual_torque, atol=TOLERANCE)
+    result = node.set_parameters_atomically([
+        Parameter('payload.mass', value=2.5), Parameter('payload.com', value=[0.2, 0.0, 0.01])])
+    assert result.successful, result.reason
+    loaded = reference.with_payload(Payload('link4', 2.5, (0.2, 0.0, 0.01)))
+    np.testing.assert_allclose(residual_after(graph, residual, publisher),
+                               loaded.evaluate(Q).residual_torque, atol=TOLERANCE)
+    assert node.publish_diagnostics().value('payload') == 'link4: 2.5 kg at (0.2, 0, 0.01) m'
+    result = node.set_parameters([Parameter('payload.link', value='link3')])[0]
+    assert result.successful
+    moved = reference.with_payload(Payload('link3', 2.5, (0.2, 0.0, 0.01)))
+    np.testing.assert_allclose(residual_after(graph, residual, publisher),
+                               moved.evaluate(Q).residual_torque, atol=TOLERANCE)
+
+
+@pytest.mark.parametrize('name, value, reason', [
+    ('payload.mass', -1.0, 'payload.mass must be >= 0 kg, got -1'),
+    ('payload.mass', math.nan, 'payload.mass must be finite'),
+    ('payload.mass', math.inf, 'payload.mass must be finite'),
+    ('payload.link', 'no_such_link', "payload.link: unknown link 'no_such_link'"),
+    ('payload.com', [0.1, 0.2], 'payload.com must be 3 finite numbers'),
+    ('payload.com', [0.1, math.nan, 0.0], 'payload.com must be 3 finite numbers'),
+    ('diagnostics.residual_warn', [1.0, 2.0], 'diagnostics.residual_warn must have 1 value'),
+])
+def test_parameter_rejections_keep_the_old_value(graph: LocalGraph, name: str, value: Any,
+                                                 reason: str) -> None:
+    node = start_node(graph)
+    before = node.get_parameter(name).value
+    model = node.model
+    result = node.set_parameters([Parameter(name, value=value)])[0]
+    assert not result.successful
+    assert reason in result.reason
+    assert node.get_parameter(name).value == before
+    assert node.model is model
+
+
+def test_parameter_rejection_through_the_parameter_service(graph: LocalGraph) -> None:
+    node = start_node(graph)
+    client = graph.helper.create_client(SetParameters, '/spring_balance/set_parameters')
+    assert graph.spin_until(client.service_is_ready)
+    request = SetParameters.Request(parameters=[
+        Parameter('payload.mass', value=-3.0).to_parameter_msg()])
+    future = client.call_async(request)
+    assert graph.spin_until(future.done)
+    result = future.result().results[0]
+    assert not result.successful and 'payload.mass must be >= 0 kg' in result.reason
+    assert node.get_parameter('payload.mass').value == 0.0
+    future = client.call_async(SetParameters.Request(parameters=[
+        Parameter('payload.mass', value=1.5).to_parameter_msg()]))
+    assert graph.spin_until(future.done)
+    assert future.result().results[0].successful
+    assert node.payload == Payload('link4', 1.5, (0.15, 0.0, 0.0))
+
+
+def test_out_of_range_override_fails_at_start(graph: LocalGraph) -> None:
+    from rclpy.exceptions import ParameterException
+    with pytest.raises(ParameterException):
+        start_node(graph, {'evaluate_every': 0})

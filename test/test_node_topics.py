@@ -1,0 +1,253 @@
+"""The node on a real in-process rclpy graph: outputs, stamps, merging, QoS, bad messages.
+
+Every test has its own context on domain ``DOMAIN_ID`` (localhost discovery only) and shuts it
+down; the node and the test's publishers and subscribers share one executor.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Iterator
+
+from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
+import pytest
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray, String
+
+from spring_balance_ros.core import load_config, springs_to_yaml
+from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from spring_balance_ros.node.messages import TORQUE_FIELDS
+from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
+
+DOMAIN_ID = 61
+TOLERANCE = 1e-9
+JOINTS = ('joint1', 'joint2', 'joint3')
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+@pytest.fixture(scope='module')
+def reference_model() -> Any:
+    return load_config(default_config_path()).build_model()
+
+
+@pytest.fixture
+def graph() -> Iterator[LocalGraph]:
+    local_graph = LocalGraph(DOMAIN_ID, force_localhost=True)
+    try:
+        yield local_graph
+    finally:
+        local_graph.close()
+
+
+def start_node(graph: LocalGraph, parameters: dict[str, Any] | None = None
+               ) -> SpringBalanceNode:
+    overrides = [Parameter(name, value=value) for name, value in (parameters or {}).items()]
+    return graph.add(SpringBalanceNode(context=graph.context, parameter_overrides=overrides))
+
+
+class Outputs:
+    """Echo subscriptions on every output of the node, and a joint_states publisher."""
+
+    def __init__(self, graph: LocalGraph, *, qos: QoSProfile = RELIABLE) -> None:
+        self.graph = graph
+        self.torques: dict[str, Echo[JointState]] = {
+            field: graph.echo(JointState, f'/spring_balance/{field}') for field in TORQUE_FIELDS}
+        self.efficiency: Echo[Float64] = graph.echo(Float64, '/spring_balance/system_efficiency')
+        self.diagnostics: Echo[DiagnosticArray] = graph.echo(DiagnosticArray, '/diagnostics')
+        self.publisher = graph.helper.create_publisher(JointState, 'joint_states', qos)
+        assert graph.spin_until(lambda: self.publisher.get_subscription_count() > 0)
+
+    @property
+    def count(self) -> int:
+        return len(self.torques['residual_torque'].messages)
+
+    def send(self, message: JointState, *, expect_output: bool = True,
+             publisher: Any = None) -> None:
+        """Publish; wait for one more output on every topic (or make sure none comes)."""
+        before = {field: len(echo.messages) for field, echo in self.torques.items()}
+        before_efficiency = len(self.efficiency.messages)
+        (publisher or self.publisher).publish(message)
+        if expect_output:
+            assert self.graph.spin_until(
+                lambda: all(len(echo.messages) > before[field]
+                            for field, echo in self.torques.items())
+                and len(self.efficiency.messages) > before_efficiency, timeout_s=3.0)
+        else:
+            self.graph.spin_for(0.15)
+            assert self.count == before['residual_torque']
+
+    def report(self, node: SpringBalanceNode) -> dict[str, str]:
+        """Publish a diagnostics report now and return its key-values as received."""
+        expected = node.publish_diagnostics()
+        assert self.graph.spin_until(
+            lambda: self.diagnostics.last is not None
+            and self.diagnostics.last.status[0].message == expected.message
+            and {value.key: value.value for value in self.diagnostics.last.status[0].values}
+            == expected.as_dict())
+        return {value.key: value.value for value in self.diagnostics.last.status[0].values}
+
+
+def assert_outputs_match(outputs: Outputs, model: Any, q: np.ndarray,
+                         message: JointState) -> None:
+    evaluation = model.evaluate(q)
+    for field in TORQUE_FIELDS:
+        output = outputs.torques[field].last
+        assert output is not None
+        assert tuple(output.name) == JOINTS
+        assert output.header.stamp == message.header.stamp
+        assert len(output.position) == 0 and len(output.velocity) == 0
+        np.testing.assert_allclose(np.asarray(output.effort), getattr(evaluation, field),
+                                   rtol=0.0, atol=TOLERANCE)
+    assert outputs.efficiency.last is not None
+    assert abs(outputs.efficiency.last.data - float(evaluation.system_efficiency)) <= TOLERANCE
+
+
+def test_outputs_equal_the_core_for_shuffled_names_and_copy_stamps(
+        graph: LocalGraph, reference_model: Any) -> None:
+    start_node(graph)
+    outputs = Outputs(graph)
+    generator = np.random.default_rng(3)
+    for index in range(5):
+        q = generator.uniform(-1.5, 1.5, 3)
+        order = generator.permutation(4)
+        names = np.array(list(JOINTS) + ['gripper_joint'])[order]
+        positions = np.append(q, 0.05)[order]
+        message = joint_state_message(names, positions, stamp_ns=1_700_000_000_123_456_789
+                                      + index)
+        outputs.send(message)
+        assert_outputs_match(outputs, reference_model, q, message)
+
+
+def test_partial_messages_are_merged_by_name(graph: LocalGraph, reference_model: Any) -> None:
+    node = start_node(graph)
+    outputs = Outputs(graph)
+    outputs.send(joint_state_message(['joint2', 'joint1'], [0.2, 0.1]), expect_output=False)
+    report = outputs.report(node)
+    assert report['missing joints'] == 'joint3'
+    assert report['messages before every joint was known'] == '1'
+    gripper = joint_state_message(['joint3'], [0.3])
+    outputs.send(gripper)
+    assert_outputs_match(outputs, reference_model, np.array([0.1, 0.2, 0.3]), gripper)
+    arm = joint_state_message(['joint1', 'joint2'], [-0.4, 0.5])
+    outputs.send(arm)
+    assert_outputs_match(outputs, reference_model, np.array([-0.4, 0.5, 0.3]), arm)
+
+
+def test_reliable_and_best_effort_publishers_are_both_received(
+        graph: LocalGraph, reference_model: Any) -> None:
+    start_node(graph)
+    outputs = Outputs(graph, qos=RELIABLE)
+    best_effort = graph.helper.create_publisher(JointState, 'joint_states', BEST_EFFORT)
+    assert graph.spin_until(lambda: best_effort.get_subscription_count() > 0)
+    for publisher, q in ((outputs.publisher, [0.1, 0.2, 0.3]), (best_effort, [0.3, 0.2, 0.1])):
+        message = joint_state_message(JOINTS, q)
+        outputs.send(message, publisher=publisher)
+        assert_outputs_match(outputs, reference_model, np.array(q), message)
+
+
+def test_subscription_reliability_is_a_qos_override(graph: LocalGraph) -> None:
+    node = start_node(graph, {'qos_overrides./joint_states.subscription.reliability':
+                              'reliable'})
+    reliable = graph.helper.create_publisher(JointState, 'joint_states', RELIABLE)
+    best_effort = graph.helper.create_publisher(JointState, 'joint_states', BEST_EFFORT)
+    assert graph.spin_until(lambda: reliable.get_subscription_count() > 0)
+    graph.spin_for(0.1)
+    assert best_effort.get_subscription_count() == 0  # a reliable reader ignores it
+    assert node.get_parameter(
+        'qos_overrides./joint_states.subscription.reliability').value == 'reliable'
+
+
+def test_evaluate_every_nth_message(graph: LocalGraph) -> None:
+    start_node(graph, {'evaluate_every': 3})
+    outputs = Outputs(graph)
+    for index in range(7):
+        outputs.publisher.publish(joint_state_message(JOINTS, [0.01 * index, 0.0, 0.0]))
+        graph.spin_for(0.03)
+    assert graph.spin_until(lambda: outputs.count == 3)
+    graph.spin_for(0.1)
+    assert outputs.count == 3
+    stamps = [message.header.stamp for message in outputs.torques['residual_torque'].messages]
+    assert len({(stamp.sec, stamp.nanosec) for stamp in stamps}) == 3
+
+
+def test_effort_command_in_the_configured_joint_order(graph: LocalGraph,
+                                                      reference_model: Any) -> None:
+    node = start_node(graph, {'effort_command.enabled': True,
+                              'effort_command.joints': ['joint3', 'gripper', 'joint1']})
+    command = graph.echo(Float64MultiArray, '/spring_balance/effort_command')
+    outputs = Outputs(graph)
+    q = np.array([0.4, -0.3, 0.9])
+    outputs.send(joint_state_message(JOINTS, q))
+    assert graph.spin_until(lambda: command.last is not None)
+    residual = reference_model.evaluate(q).residual_torque
+    np.testing.assert_allclose(command.last.data, [residual[2], 0.0, residual[0]],
+                               atol=TOLERANCE)
+    assert command.last.layout.dim[0].size == 3
+    assert node.publish_diagnostics().level == 1  # the unknown joint is a warning
+    assert 'gripper' in node.last_report.message
+
+
+def test_attachments_are_latched(graph: LocalGraph) -> None:
+    start_node(graph)
+    graph.spin_for(0.05)
+    attachments = graph.echo(String, '/spring_balance/attachments', LATCHED_QOS)  # late joiner
+    assert graph.spin_until(lambda: attachments.last is not None)
+    assert attachments.last.data == springs_to_yaml(load_config(default_config_path()).springs)
+
+
+BAD_MESSAGES = {
+    'length_mismatch': (list(JOINTS), [0.1, 0.2]),
+    'non_finite': (list(JOINTS), [0.1, math.nan, 0.3]),
+    'empty': ([], []),
+    'unknown_names': (['wheel_left', 'wheel_right'], [1.0, 2.0]),
+    'too_many_entries': (list(JOINTS) + [f'extra_{index}' for index in range(3000)],
+                         [0.1, 0.2, 0.3] + [0.0] * 3000),
+    'duplicate_names': (['joint1', 'joint1', 'joint2', 'joint3'], [0.1, 0.1, 0.2, 0.3]),
+}
+
+
+@pytest.mark.parametrize('reason', sorted(BAD_MESSAGES))
+def test_bad_messages_are_dropped_counted_and_the_next_is_correct(
+        graph: LocalGraph, reference_model: Any, reason: str) -> None:
+    node = start_node(graph)
+    outputs = Outputs(graph)
+    outputs.send(joint_state_message(JOINTS, [0.5, 0.5, 0.5]))
+    names, positions = BAD_MESSAGES[reason]
+    for _ in range(3):
+        outputs.send(joint_state_message(names, positions), expect_output=False)
+    report = outputs.report(node)
+    assert report[f'dropped: {reason}'] == '3'
+    assert report['messages dropped'] == '3'
+    assert report['callback errors'] == '0'
+    assert node.last_report is not None and node.last_report.level_name == 'WARN'
+    good = joint_state_message(JOINTS, [-0.2, 0.7, 1.1])
+    outputs.send(good)
+    assert_outputs_match(outputs, reference_model, np.array([-0.2, 0.7, 1.1]), good)
+
+
+def test_infinite_position_is_dropped(graph: LocalGraph) -> None:
+    node = start_node(graph)
+    outputs = Outputs(graph)
+    outputs.send(joint_state_message(JOINTS, [0.1, -math.inf, 0.3]), expect_output=False)
+    assert outputs.report(node)['dropped: non_finite'] == '1'
+
+
+def test_no_exception_escapes_a_callback(graph: LocalGraph,
+                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    node = start_node(graph)
+    outputs = Outputs(graph)
+    model = node.model
+    assert model is not None
+
+    def broken(positions: Any) -> Any:
+        raise RuntimeError('simulated failure')
+
+    monkeypatch.setattr(model, 'evaluate', broken)
+    outputs.send(joint_state_message(JOINTS, [0.1, 0.2, 0.3]), expect_output=False)
+    monkeypatch.undo()
+    outputs.send(joint_state_message(JOINTS, [0.1, 0.2, 0.3]))
+    assert outputs.report(node)['callback errors'] == '1'

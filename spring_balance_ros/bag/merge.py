@@ -1,0 +1,246 @@
+"""Joint states merged by name over a recording, vectorised: the node's rules, a chunk at a time.
+
+A robot stack often publishes its joints from several drivers on one topic; the live node
+merges partial messages by name and evaluates once every model joint has had a value
+(``spring_balance_ros.node.joint_state_merger``). :class:`StreamMerger` applies the same rules
+to decoded chunks of a recording, carrying the merged state from one chunk to the next, so the
+bag tool evaluates exactly the configurations the node would, at the same messages.
+
+A message is skipped whole -- none of its values is merged -- for one of :data:`SKIP_REASONS`:
+
+``malformed_cdr``
+    The bytes do not decode as a JointState.
+``too_many_entries``
+    More names or positions than ``max_entries``.
+``empty``
+    No names and no positions.
+``length_mismatch``
+    ``len(name) != len(position)``.
+``duplicate_names``
+    A joint named twice in one message.
+``unknown_names``
+    None of the names is a model joint.
+``non_finite``
+    NaN or Inf in the position of a model joint.
+
+and a message that was merged but left the state without some model joint (a driver that has
+not published yet, or a joint the recording never has) is counted as ``missing_joints`` and not
+evaluated. The reason strings other than the first and the last are the node's.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Final
+
+import numpy as np
+import numpy.typing as npt
+
+from spring_balance_ros.bag.cdr import JointStateBatch, JointStateLayout
+
+__all__ = [
+    'DEFAULT_MAX_ENTRIES',
+    'SKIP_REASONS',
+    'MergedChunk',
+    'StreamMerger',
+]
+
+MALFORMED_CDR: Final = 'malformed_cdr'
+TOO_MANY_ENTRIES: Final = 'too_many_entries'
+EMPTY: Final = 'empty'
+LENGTH_MISMATCH: Final = 'length_mismatch'
+DUPLICATE_NAMES: Final = 'duplicate_names'
+UNKNOWN_NAMES: Final = 'unknown_names'
+NON_FINITE: Final = 'non_finite'
+MISSING_JOINTS: Final = 'missing_joints'
+#: Every reason a message is not evaluated (stable strings: summary keys).
+SKIP_REASONS: Final = (
+    MALFORMED_CDR,
+    EMPTY,
+    TOO_MANY_ENTRIES,
+    LENGTH_MISMATCH,
+    DUPLICATE_NAMES,
+    UNKNOWN_NAMES,
+    NON_FINITE,
+    MISSING_JOINTS,
+)
+#: As the node's ``joint_states.max_entries`` default.
+DEFAULT_MAX_ENTRIES: Final = 512
+_SHOWN: Final = 5
+
+
+def _shorten(names: Sequence[str]) -> str:
+    shown = ', '.join(repr(name) for name in names[:_SHOWN])
+    if len(names) > _SHOWN:
+        shown += f' and {len(names) - _SHOWN} more'
+    return shown
+
+
+@dataclass(frozen=True, eq=False)
+class MergedChunk:
+    """The messages of one decoded chunk that are evaluated, and why the others are not.
+
+    Attributes
+    ----------
+    row : ndarray of int64, shape (M,)
+        Position in the chunk of each evaluated message, ascending.
+    positions : ndarray of float64, shape (M, n)
+        The merged configuration at each of them, in model joint order.
+    velocity : ndarray of float64, shape (M, n)
+        The velocity the message itself carries for each model joint; NaN where it has none.
+    skipped : dict of str to int
+        Messages not evaluated, by reason (only reasons that occur).
+    details : dict of str to str
+        One readable example per reason in ``skipped``.
+    """
+
+    row: npt.NDArray[np.int64]
+    positions: npt.NDArray[np.float64]
+    velocity: npt.NDArray[np.float64]
+    skipped: dict[str, int]
+    details: dict[str, str]
+
+
+@dataclass(frozen=True)
+class _Accepted:
+    model_index: npt.NDArray[np.intp]
+    column: npt.NDArray[np.intp]
+
+
+class StreamMerger:
+    """The merged joint state of a recording, advanced one decoded chunk at a time.
+
+    Parameters
+    ----------
+    joint_names : sequence of str
+        The model joints in model order.
+    max_entries : int
+        Messages with more names or positions than this are skipped (``too_many_entries``).
+    """
+
+    def __init__(self, joint_names: Sequence[str], *,
+                 max_entries: int = DEFAULT_MAX_ENTRIES) -> None:
+        self.joint_names = tuple(joint_names)
+        if not self.joint_names:
+            raise ValueError('a merger needs at least one model joint')
+        self.max_entries = int(max_entries)
+        self._index = {name: k for k, name in enumerate(self.joint_names)}
+        self._state = np.full(len(self.joint_names), np.nan)
+        self._layouts: dict[JointStateLayout, _Accepted | tuple[str, str]] = {}
+
+    @property
+    def state(self) -> npt.NDArray[np.float64]:
+        """Return a copy of the merged positions (NaN for joints without a value yet)."""
+        return self._state.copy()
+
+    def _layout(self, layout: JointStateLayout) -> _Accepted | tuple[str, str]:
+        """Accept a layout (which columns hold model joints) or reject it with a reason."""
+        cached = self._layouts.get(layout)
+        if cached is not None:
+            return cached
+        names = layout.names
+        n_names, n_position = len(names), layout.n_position
+        result: _Accepted | tuple[str, str]
+        if n_names > self.max_entries or n_position > self.max_entries:
+            result = (TOO_MANY_ENTRIES, f'{n_names} names and {n_position} positions, more than '
+                                        f'the {self.max_entries} accepted')
+        elif n_names == 0 and n_position == 0:
+            result = (EMPTY, 'no names and no positions')
+        elif n_names != n_position:
+            result = (LENGTH_MISMATCH, f'{n_names} names but {n_position} positions')
+        elif len(set(names)) != n_names:
+            duplicates = sorted(name for name, count in Counter(names).items() if count > 1)
+            result = (DUPLICATE_NAMES, f'joint(s) named more than once: {_shorten(duplicates)}')
+        else:
+            pairs = sorted((self._index[name], column) for column, name in enumerate(names)
+                           if name in self._index)
+            if not pairs:
+                result = (UNKNOWN_NAMES, f'none of the names {_shorten(names)} is a model joint '
+                                         f'(model joints: {_shorten(self.joint_names)})')
+            else:
+                result = _Accepted(np.array([p[0] for p in pairs], dtype=np.intp),
+                                   np.array([p[1] for p in pairs], dtype=np.intp))
+        if len(self._layouts) >= 256:  # a publisher with ever new names cannot grow it
+            self._layouts.clear()
+        self._layouts[layout] = result
+        return result
+
+    def merge(self, batch: JointStateBatch) -> MergedChunk:
+        """Merge a decoded chunk (messages in recording order) and pick the ones to evaluate.
+
+        Parameters
+        ----------
+        batch : JointStateBatch
+            The chunk, as :func:`spring_balance_ros.bag.cdr.decode_joint_states` returns it.
+
+        Returns
+        -------
+        MergedChunk
+        """
+        n = len(batch)
+        joints = len(self.joint_names)
+        skipped: Counter[str] = Counter()
+        details: dict[str, str] = {}
+        if batch.malformed:
+            skipped[MALFORMED_CDR] = len(batch.malformed)
+            first = batch.malformed[0]
+            details[MALFORMED_CDR] = f'{first.reason}: {first.detail}'
+        update = np.full((n, joints), np.nan)
+        velocity = np.full((n, joints), np.nan)
+        accepted = np.zeros(n, dtype=bool)
+        for group in batch.groups:
+            layout = self._layout(group.layout)
+            if not isinstance(layout, _Accepted):
+                reason, detail = layout
+                skipped[reason] += len(group)
+                details.setdefault(reason, detail)
+                continue
+            values = group.position[:, layout.column]
+            speeds = (group.velocity[:, layout.column]
+                      if group.layout.n_velocity == len(group.layout.names) else None)
+            finite = np.isfinite(values).all(axis=1)
+            rows = group.index
+            if not finite.all():
+                bad = int(np.flatnonzero(~finite)[0])
+                names = [self.joint_names[k] for k, v in zip(layout.model_index, values[bad])
+                         if not np.isfinite(v)]
+                skipped[NON_FINITE] += int((~finite).sum())
+                details.setdefault(NON_FINITE,
+                                   f'non-finite position for joint(s) {_shorten(names)}')
+                rows, values = rows[finite], values[finite]
+                speeds = None if speeds is None else speeds[finite]
+            if rows.size == 0:
+                continue
+            accepted[rows] = True
+            target = np.ix_(rows, layout.model_index)
+            update[target] = values
+            if speeds is not None:
+                velocity[target] = speeds
+
+        taken = np.flatnonzero(accepted)
+        merged = update[taken]
+        if np.isnan(merged).any():  # partial messages: forward-fill from the carried state
+            extended = np.vstack([self._state[None, :], merged])
+            known = ~np.isnan(extended)
+            source = np.where(known, np.arange(extended.shape[0])[:, None], 0)
+            np.maximum.accumulate(source, axis=0, out=source)
+            merged = np.take_along_axis(extended, source, axis=0)[1:]
+        if taken.size:
+            self._state = merged[-1].copy()
+        complete = ~np.isnan(merged).any(axis=1)
+        if not complete.all():
+            incomplete = int(np.flatnonzero(~complete)[0])
+            missing = [name for name, value in zip(self.joint_names, merged[incomplete])
+                       if np.isnan(value)]
+            skipped[MISSING_JOINTS] += int((~complete).sum())
+            details.setdefault(MISSING_JOINTS, f'no position yet for joint(s) {_shorten(missing)}')
+        rows = taken[complete]
+        return MergedChunk(
+            row=rows.astype(np.int64),
+            positions=merged[complete],
+            velocity=velocity[rows],
+            skipped=dict(skipped),
+            details=details,
+        )

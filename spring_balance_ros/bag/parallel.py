@@ -1,0 +1,239 @@
+"""Several inputs, one after the other or in parallel processes, merged into one summary.
+
+Each input is analysed on its own (:func:`~spring_balance_ros.bag.analysis.analyse_input`);
+with ``jobs > 1`` the inputs are spread over worker processes, each building the model once.
+The per-input summaries are merged in input order, and CSV rows are concatenated in input
+order, so the result does not depend on ``jobs``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+import concurrent.futures
+from dataclasses import dataclass
+import multiprocessing
+from pathlib import Path
+import queue
+import shutil
+import sys
+import tempfile
+from typing import Any, Final
+
+from spring_balance_ros.bag.analysis import (
+    AnalysisOptions, analyse_input, BagSummary, InputResult, merge_summaries)
+from spring_balance_ros.bag.reader import BagReader, TopicInfo
+from spring_balance_ros.bag.writer import CsvWriter, OutputError
+from spring_balance_ros.core.balance import BalanceModel
+from spring_balance_ros.core.config import load_config
+
+__all__ = [
+    'ModelSource',
+    'analyse_inputs',
+    'check_inputs',
+]
+
+#: How often (s) the parent drains worker progress while waiting.
+_POLL_S: Final = 0.1
+
+
+@dataclass(frozen=True)
+class ModelSource:
+    """What a process needs to build the model: the config and, optionally, the URDF text.
+
+    Attributes
+    ----------
+    config : str
+        The YAML config path.
+    urdf_xml : str or None
+        A robot description to use instead of the config's ``robot.urdf`` (e.g. the
+        ``/robot_description`` recorded in the bag).
+    urdf_source : str or None
+        Where ``urdf_xml`` came from (for messages).
+    """
+
+    config: str
+    urdf_xml: str | None = None
+    urdf_source: str | None = None
+
+    def build(self) -> BalanceModel:
+        """Return the model (built once per process and source)."""
+        model = _MODELS.get(self)
+        if model is None:
+            model = load_config(self.config).build_model(self.urdf_xml, source=self.urdf_source)
+            _MODELS[self] = model
+        return model
+
+
+_MODELS: dict[ModelSource, BalanceModel] = {}
+_PROGRESS_QUEUE: Any = None
+
+
+def check_inputs(paths: Sequence[str | Path], topic: str) -> list[TopicInfo]:
+    """Open every input and check its topic, before any work starts.
+
+    Returns
+    -------
+    list of TopicInfo
+        The topic of each input (``message_count`` None where unknown).
+
+    Raises
+    ------
+    BagError
+        For the first input that cannot be read or lacks a JointState ``topic``.
+    """
+    infos = []
+    for path in paths:
+        with BagReader(path) as bag:
+            infos.append(bag.require_topic(topic))
+    return infos
+
+
+def _init_worker(progress_queue: Any) -> None:
+    global _PROGRESS_QUEUE  # noqa: PLW0603 - per-process state of the pool
+    _PROGRESS_QUEUE = progress_queue
+
+
+def _run_job(source: ModelSource, path: str, index: int, options: AnalysisOptions,
+             output: str | None, csv_part: str | None) -> InputResult:
+    model = source.build()
+
+    def report(count: int) -> None:
+        if _PROGRESS_QUEUE is not None:
+            _PROGRESS_QUEUE.put(count)
+
+    if csv_part is None:
+        return analyse_input(path, model, options=options, index=index, output=output,
+                             progress=report)
+    with open(csv_part, 'w', newline='') as stream:
+        return analyse_input(path, model, options=options, index=index, output=output,
+                             csv=stream, progress=report)
+
+
+def _context() -> multiprocessing.context.BaseContext:
+    # fork is fast and safe here (no threads are running); elsewhere the platform default
+    return multiprocessing.get_context('fork' if sys.platform == 'linux' else None)
+
+
+def analyse_inputs(
+    paths: Sequence[str | Path],
+    source: ModelSource,
+    *,
+    options: AnalysisOptions | None = None,
+    outputs: Sequence[str | Path | None] | None = None,
+    csv: str | Path | None = None,
+    jobs: int = 1,
+    progress: Callable[[int], None] | None = None,
+) -> tuple[BagSummary, list[InputResult]]:
+    """Analyse several inputs and merge their summaries.
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+        The inputs, in the order of the merged summary.
+    source : ModelSource
+        The config (and optional robot description) every process builds the model from.
+    options : AnalysisOptions, optional
+        As for :func:`analyse_input`.
+    outputs : sequence of (str, Path or None), optional
+        An output bag per input (None: none).
+    csv : str or Path, optional
+        One CSV file for all inputs (header once; the ``input`` column is the input index).
+    jobs : int
+        Worker processes (1: in this process).
+    progress : callable, optional
+        Called with the number of messages read since the last call.
+
+    Returns
+    -------
+    (BagSummary, list of InputResult)
+        The merged summary and each input's result, in input order.
+    """
+    options = options or AnalysisOptions()
+    paths = [str(path) for path in paths]
+    outs = [None if out is None else str(out) for out in (outputs or [None] * len(paths))]
+    if len(outs) != len(paths):
+        raise ValueError(f'{len(outs)} outputs for {len(paths)} inputs')
+    model = source.build()
+    csv_path = None if csv is None else Path(csv)
+    jobs = max(1, min(int(jobs), len(paths)))
+    if csv_path is not None and csv_path.exists() and csv_path.is_dir():
+        raise OutputError(f'{csv_path}: is a directory, not a CSV file')
+
+    results: list[InputResult]
+    if jobs == 1:
+        if csv_path is None:
+            results = [analyse_input(path, model, options=options, index=k, output=out,
+                                     progress=progress)
+                       for k, (path, out) in enumerate(zip(paths, outs, strict=True))]
+        else:
+            with _open_csv(csv_path) as stream:
+                CsvWriter(stream, model.joint_names)
+                results = [analyse_input(path, model, options=options, index=k, output=out,
+                                         csv=stream, progress=progress)
+                           for k, (path, out) in enumerate(zip(paths, outs, strict=True))]
+    else:
+        results = _parallel(paths, outs, source, options, csv_path, jobs, progress,
+                            model.joint_names)
+    summary = merge_summaries([result.summary for result in results], model=model,
+                              topic=options.topic, config=source.config)
+    return summary, results
+
+
+def _open_csv(path: Path) -> Any:
+    try:
+        return open(path, 'w', newline='')
+    except OSError as err:
+        raise OutputError(f'{path}: cannot write the CSV file: {err.strerror}') from None
+
+
+def _parallel(paths: list[str], outs: list[str | None], source: ModelSource,
+              options: AnalysisOptions, csv_path: Path | None, jobs: int,
+              progress: Callable[[int], None] | None,
+              joint_names: Sequence[str]) -> list[InputResult]:
+    context = _context()
+    progress_queue = context.Queue()
+    parts_dir = None
+    if csv_path is not None:
+        parts_dir = Path(tempfile.mkdtemp(prefix='.spring_balance_csv_',
+                                          dir=csv_path.parent if csv_path.parent.exists()
+                                          else None))
+    try:
+        with concurrent.futures.ProcessPoolExecutor(
+                max_workers=jobs, mp_context=context, initializer=_init_worker,
+                initargs=(progress_queue,)) as pool:
+            futures = [
+                pool.submit(_run_job, source, path, k, options, out,
+                            None if parts_dir is None else str(parts_dir / f'{k}.csv'))
+                for k, (path, out) in enumerate(zip(paths, outs, strict=True))]
+            pending = set(futures)
+            while pending:
+                _, pending = concurrent.futures.wait(pending, timeout=_POLL_S)
+                _drain(progress_queue, progress)
+                for future in futures:
+                    if future.done() and future.exception() is not None:
+                        for other in futures:
+                            other.cancel()
+                        raise future.exception()  # type: ignore[misc]
+            _drain(progress_queue, progress)
+            results = [future.result() for future in futures]
+        if csv_path is not None and parts_dir is not None:
+            with _open_csv(csv_path) as stream:
+                CsvWriter(stream, joint_names)
+                for k in range(len(paths)):
+                    with open(parts_dir / f'{k}.csv') as part:
+                        shutil.copyfileobj(part, stream)
+        return results
+    finally:
+        if parts_dir is not None:
+            shutil.rmtree(parts_dir, ignore_errors=True)
+        progress_queue.close()
+
+
+def _drain(progress_queue: Any, progress: Callable[[int], None] | None) -> None:
+    while True:
+        try:
+            count = progress_queue.get_nowait()
+        except queue.Empty:
+            return
+        if progress is not None:
+            progress(count)

@@ -1,0 +1,716 @@
+"""Streaming raw messages of one topic out of rosbag2 recordings (MCAP or sqlite3).
+
+An input is a rosbag2 directory (with ``metadata.yaml``, possibly split into several files),
+or a single storage file. The storage is detected from the file's magic bytes, not its name.
+Reading goes through rosbags' :class:`rosbags.rosbag2.Reader` and yields the serialised
+messages in chunks of at most ``chunk_size``, so memory stays flat for any length of bag.
+
+Damaged recordings are read as far as they can be, and say so:
+
+- a file rosbags cannot open -- typically an MCAP whose recorder was killed, so it has no
+  summary or footer, or a truncated copy -- is scanned record by record from its start
+  (MCAP) or row by row (sqlite3) up to the damage;
+- when reading stops early, :attr:`BagReader.problems` says where and why;
+- a file with nothing readable raises :class:`BagError`, naming the file.
+
+Message types are checked against the ROS 2 Jazzy typestore. Only rosbags, numpy, yaml and the
+standard library are imported (no rclpy).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from itertools import islice
+from pathlib import Path
+import shutil
+import sqlite3
+import struct
+import tempfile
+from types import TracebackType
+from typing import Final, Protocol
+
+import numpy as np
+import numpy.typing as npt
+from rosbags.rosbag2 import Reader, ReaderError
+from rosbags.typesys import get_typestore, Stores
+import yaml
+
+from spring_balance_ros.core.errors import SpringBalanceError
+
+__all__ = [
+    'DEFAULT_CHUNK_SIZE',
+    'BagError',
+    'BagInfo',
+    'BagReader',
+    'RawChunk',
+    'TopicInfo',
+    'detect_storage',
+    'storage_files',
+]
+
+#: Messages per chunk; large enough to amortise numpy, small enough to stay in cache-ish memory.
+DEFAULT_CHUNK_SIZE: Final = 16384
+JOINT_STATE: Final = 'sensor_msgs/msg/JointState'
+STRING: Final = 'std_msgs/msg/String'
+MCAP_MAGIC: Final = b'\x89MCAP0\r\n'
+SQLITE_MAGIC: Final = b'SQLite format 3\x00'
+_STORAGE_SUFFIX: Final = {'mcap': '.mcap', 'sqlite3': '.db3'}
+
+
+class BagError(SpringBalanceError):
+    """An input cannot be read at all (the message names the file and the reason)."""
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """A topic of a recording.
+
+    Attributes
+    ----------
+    name : str
+        The topic name.
+    msgtype : str
+        Its message type (``'<several>'`` when connections disagree).
+    serialization_format : str
+        ``'cdr'`` for ROS 2.
+    message_count : int or None
+        Messages on it according to the index; None when unknown (a damaged file).
+    digest : str
+        The RIHS01 type hash the recorder stored, or ``''``.
+    """
+
+    name: str
+    msgtype: str
+    serialization_format: str
+    message_count: int | None
+    digest: str = ''
+
+
+@dataclass(frozen=True)
+class BagInfo:
+    """What an opened input holds.
+
+    Attributes
+    ----------
+    path : str
+        The input as given.
+    storage : str
+        ``'mcap'`` or ``'sqlite3'``.
+    files : tuple of str
+        The storage files read, in order.
+    topics : tuple of TopicInfo
+        Every topic, sorted by name.
+    salvaged : tuple of str
+        Files rosbags could not open and that are read by the record scanner instead.
+    """
+
+    path: str
+    storage: str
+    files: tuple[str, ...]
+    topics: tuple[TopicInfo, ...]
+    salvaged: tuple[str, ...]
+
+    def topic(self, name: str) -> TopicInfo | None:
+        """Return the topic called ``name``, or None."""
+        return next((topic for topic in self.topics if topic.name == name), None)
+
+
+@dataclass(frozen=True, eq=False)
+class RawChunk:
+    """Consecutive messages of one topic, as stored.
+
+    Attributes
+    ----------
+    log_time : ndarray of int64, shape (N,)
+        Receive (log) times in nanoseconds.
+    data : list of bytes
+        The serialised messages.
+    """
+
+    log_time: npt.NDArray[np.int64]
+    data: list[bytes]
+
+    def __len__(self) -> int:
+        """Return the number of messages."""
+        return len(self.data)
+
+
+# --------------------------------------------------------------------------------------------
+# Detection
+# --------------------------------------------------------------------------------------------
+
+
+def detect_storage(path: Path) -> str:
+    """Return ``'mcap'`` or ``'sqlite3'`` from a file's magic bytes.
+
+    Raises
+    ------
+    BagError
+        When the file cannot be read, is empty, or is neither.
+    """
+    try:
+        with path.open('rb') as stream:
+            head = stream.read(16)
+    except OSError as err:
+        raise BagError(f'{path}: cannot read: {err.strerror or err}') from None
+    if not head:
+        raise BagError(f'{path}: the file is empty')
+    if head.startswith(MCAP_MAGIC):
+        return 'mcap'
+    if head.startswith(SQLITE_MAGIC):
+        return 'sqlite3'
+    raise BagError(f'{path}: not a rosbag2 storage file (neither MCAP nor sqlite3)')
+
+
+def storage_files(directory: Path) -> tuple[list[Path], str | None]:
+    """Return the storage files of a rosbag2 directory and a note when ``metadata.yaml`` is bad.
+
+    The files listed in ``metadata.yaml``, or, without a usable one, every ``*.mcap`` and
+    ``*.db3`` in the directory, by name.
+    """
+    note = None
+    metadata = directory / 'metadata.yaml'
+    if metadata.is_file():
+        try:
+            info = yaml.safe_load(metadata.read_text())['rosbag2_bagfile_information']
+            files = [directory / name for name in info['relative_file_paths']]
+            existing = [path for path in files if path.is_file()]
+            if existing:
+                return existing, None
+            note = f'{metadata}: lists no existing storage file'
+        except (OSError, yaml.YAMLError, KeyError, TypeError) as err:
+            note = f'{metadata}: unusable ({type(err).__name__}: {err})'
+    files = sorted(path for path in directory.iterdir()
+                   if path.suffix in ('.mcap', '.db3') and path.is_file())
+    return files, note
+
+
+# --------------------------------------------------------------------------------------------
+# Sources: one per opened storage (rosbags) or damaged file (scanners)
+# --------------------------------------------------------------------------------------------
+
+
+class _Source(Protocol):
+    name: str
+
+    def topics(self) -> dict[str, TopicInfo]: ...
+
+    def messages(self, topic: str) -> Iterator[tuple[int, bytes]]: ...
+
+    def close(self) -> None: ...
+
+
+def _topics_from_connections(connections: Sequence[object], *, counted: bool
+                             ) -> dict[str, TopicInfo]:
+    grouped: dict[str, list[object]] = {}
+    for connection in connections:
+        grouped.setdefault(connection.topic, []).append(connection)  # type: ignore[attr-defined]
+    topics = {}
+    for name, group in grouped.items():
+        msgtypes = {c.msgtype for c in group}  # type: ignore[attr-defined]
+        formats = {c.ext.serialization_format for c in group}  # type: ignore[attr-defined]
+        digests = {c.digest for c in group if c.digest}  # type: ignore[attr-defined]
+        topics[name] = TopicInfo(
+            name=name,
+            msgtype=msgtypes.pop() if len(msgtypes) == 1 else '<several>',
+            serialization_format=formats.pop() if len(formats) == 1 else '<several>',
+            message_count=sum(c.msgcount for c in group) if counted else None,  # type: ignore
+            digest=digests.pop() if len(digests) == 1 else '',
+        )
+    return topics
+
+
+class _RosbagsSource:
+    """A rosbag2 directory or storage file opened by rosbags."""
+
+    def __init__(self, path: Path, storage: str | None) -> None:
+        self.name = str(path)
+        if storage is None or path.suffix == _STORAGE_SUFFIX[storage]:
+            self._reader = Reader(path)
+            self._storage = self._reader
+        else:  # a storage file with another name: rosbags' own plugin for the detected format
+            self._reader = None
+            self._storage = Reader.STORAGE_PLUGINS[_STORAGE_SUFFIX[storage]](path)
+        self._storage.open()
+        connections = self._storage.connections
+        # sqlite3 counts per connection; MCAP from its statistics record
+        self._topics = _topics_from_connections(connections, counted=True)
+        self._connections = connections
+
+    def topics(self) -> dict[str, TopicInfo]:
+        return self._topics
+
+    def messages(self, topic: str) -> Iterator[tuple[int, bytes]]:
+        selected = [c for c in self._connections if c.topic == topic]
+        if not selected:
+            return
+        for _connection, timestamp, data in self._storage.messages(selected):
+            yield timestamp, data
+
+    def close(self) -> None:
+        self._storage.close()
+
+
+_U16: Final = struct.Struct('<H')
+_U32: Final = struct.Struct('<I')
+_U64: Final = struct.Struct('<Q')
+_MESSAGE_HEAD: Final = struct.Struct('<HIQQ')
+_CHUNK_HEAD: Final = struct.Struct('<QQQI')
+_OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK, _OP_DATA_END, _OP_FOOTER = (
+    0x03, 0x04, 0x05, 0x06, 0x0F, 0x02)
+
+
+class _Truncated(Exception):  # noqa: N818 - internal control flow
+    pass
+
+
+def _string(view: memoryview, pos: int) -> tuple[str, int]:
+    if pos + 4 > len(view):
+        raise _Truncated
+    (length,) = _U32.unpack_from(view, pos)
+    end = pos + 4 + length
+    if end > len(view):
+        raise _Truncated
+    return bytes(view[pos + 4:end]).decode('utf-8', 'replace'), end
+
+
+class _McapScanner:
+    """Reads an MCAP file record by record from its start, up to the first damage.
+
+    Used when rosbags cannot open the file (no summary or footer: a killed recorder or a
+    truncated copy). Chunks are decompressed with rosbags' own decompressor; the readable
+    part of a cut-off uncompressed chunk is used too.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.name = str(path)
+        self.path = path
+        self.problems: list[str] = []
+        self._schemas: dict[int, str] = {}
+        self._channels: dict[int, tuple[str, str, str]] = {}
+        counts: dict[int, int] = {}
+        for channel, _time, _data in self._records(counting=True):
+            counts[channel] = counts.get(channel, 0) + 1
+        if not self._channels:
+            raise BagError(f'{path}: damaged MCAP with no readable channel '
+                           f'({"; ".join(self.problems) or "nothing after the header"})')
+        grouped: dict[str, list[int]] = {}
+        for cid, (topic, _schema, _encoding) in self._channels.items():
+            grouped.setdefault(topic, []).append(cid)
+        self._topics = {}
+        for topic, ids in grouped.items():
+            msgtypes = {self._channels[cid][1] for cid in ids}
+            formats = {self._channels[cid][2] for cid in ids}
+            self._topics[topic] = TopicInfo(
+                name=topic,
+                msgtype=msgtypes.pop() if len(msgtypes) == 1 else '<several>',
+                serialization_format=formats.pop() if len(formats) == 1 else '<several>',
+                message_count=sum(counts.get(cid, 0) for cid in ids),
+            )
+        self._scan_problems = list(self.problems)
+
+    def topics(self) -> dict[str, TopicInfo]:
+        return self._topics
+
+    def messages(self, topic: str) -> Iterator[tuple[int, bytes]]:
+        wanted = {cid for cid, channel in self._channels.items() if channel[0] == topic}
+        self.problems = []
+        for channel, log_time, data in self._records(counting=False):
+            if channel in wanted:
+                yield log_time, data
+        if self.problems:
+            raise ReaderError('; '.join(self.problems))
+
+    def close(self) -> None:
+        pass
+
+    # -- record scanning --------------------------------------------------------------------
+
+    def _records(self, *, counting: bool) -> Iterator[tuple[int, int, bytes]]:
+        """Yield ``(channel, log_time, data)``; problems are appended, never raised.
+
+        The file is read one record at a time (a chunk is about 1 MB), so memory stays flat.
+        """
+        self.problems = []
+        try:
+            stream = self.path.open('rb')
+        except OSError as err:
+            raise BagError(f'{self.path}: cannot read: {err.strerror or err}') from None
+        with stream:
+            size = self.path.stat().st_size
+            pos = stream.seek(len(MCAP_MAGIC))
+            while pos < size:
+                head = stream.read(9)
+                if len(head) < 9:
+                    self.problems.append(f'the file ends inside a record header at byte {pos}')
+                    return
+                opcode = head[0]
+                (length,) = _U64.unpack_from(head, 1)
+                if opcode in (_OP_DATA_END, _OP_FOOTER):
+                    return
+                cut = pos + 9 + length > size
+                if cut and opcode != _OP_CHUNK:
+                    self.problems.append(f'the file ends inside a record at byte {pos}')
+                    return
+                body = memoryview(stream.read(min(length, size - pos - 9)))
+                if opcode == _OP_CHUNK:
+                    yield from self._chunk(body, counting=counting, cut=cut, where=pos)
+                else:
+                    yield from self._record(opcode, body, counting=counting)
+                if cut:
+                    return
+                pos += 9 + length
+
+    def _record(self, opcode: int, body: memoryview, *, counting: bool
+                ) -> Iterator[tuple[int, int, bytes]]:
+        try:
+            if opcode == _OP_MESSAGE:
+                channel, _sequence, log_time, _publish = _MESSAGE_HEAD.unpack_from(body, 0)
+                yield channel, log_time, b'' if counting else bytes(body[22:])
+            elif opcode == _OP_SCHEMA:
+                (key,) = _U16.unpack_from(body, 0)
+                self._schemas[key], _ = _string(body, 2)
+            elif opcode == _OP_CHANNEL:
+                key, schema = struct.unpack_from('<HH', body, 0)
+                topic, pos = _string(body, 4)
+                encoding, _ = _string(body, pos)
+                self._channels[key] = (topic, self._schemas.get(schema, ''), encoding)
+        except (struct.error, _Truncated):
+            self.problems.append(f'a malformed record (opcode {opcode:#04x}) was skipped')
+
+    def _chunk(self, body: memoryview, *, counting: bool, cut: bool, where: int
+               ) -> Iterator[tuple[int, int, bytes]]:
+        from rosbags.rosbag2.storage_mcap import decompress  # rosbags' zstd / lz4 / none
+
+        try:
+            _start, _end, size, crc = _CHUNK_HEAD.unpack_from(body, 0)
+            compression, pos = _string(body, 28)
+            (compressed_size,) = _U64.unpack_from(body, pos)
+        except (struct.error, _Truncated):
+            self.problems.append(f'the file ends inside the chunk at byte {where}')
+            return
+        pos += 8
+        records = body[pos:pos + compressed_size]
+        if cut or len(records) < compressed_size:
+            if compression:
+                self.problems.append(
+                    f'the file ends inside the {compression} chunk at byte {where}; its '
+                    f'messages are lost')
+                return
+            self.problems.append(f'the file ends inside the chunk at byte {where}; its '
+                                 f'complete records were read')
+            raw = memoryview(bytes(records))
+        else:
+            try:
+                raw = memoryview(decompress(bytes(records), compression, size, crc))
+            except Exception as err:  # noqa: BLE001 - any decompressor failure: skip the chunk
+                self.problems.append(f'the chunk at byte {where} is unreadable ({err}); skipped')
+                return
+        found = []
+        inner = 0
+        while inner + 9 <= len(raw):
+            opcode = raw[inner]
+            (length,) = _U64.unpack_from(raw, inner + 1)
+            end = inner + 9 + length
+            if end > len(raw):
+                break
+            found.extend(self._record(opcode, raw[inner + 9:end], counting=counting))
+            inner = end
+        found.sort(key=lambda item: item[1])  # stable: as rosbags orders a chunk
+        yield from found
+
+
+class _SqliteScanner:
+    """Reads a damaged rosbag2 sqlite3 file row by row (storage order) up to the damage.
+
+    A truncated file fails early because its header promises pages that are gone, so the
+    scanner reads a temporary copy whose header says to trust the file size instead (its
+    "version-valid-for" number no longer matching the change counter): SQLite then reads
+    every page that is still there.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.name = str(path)
+        self.path = path
+        self._temporary: Path | None = None
+        self._db: sqlite3.Connection | None = None
+        try:
+            rows = self._connect(self._patched_copy(path))
+        except (sqlite3.Error, OSError, struct.error) as err:
+            self.close()
+            raise BagError(f'{path}: damaged sqlite3 bag with no readable topic table '
+                           f'({err})') from None
+        self._ids: dict[str, list[int]] = {}
+        types: dict[str, set[tuple[str, str]]] = {}
+        for cid, name, msgtype, fmt in rows:
+            self._ids.setdefault(name, []).append(int(cid))
+            types.setdefault(name, set()).add((msgtype, fmt))
+        self._topics = {}
+        for name, kinds in types.items():
+            msgtypes = {kind[0] for kind in kinds}
+            formats = {kind[1] for kind in kinds}
+            self._topics[name] = TopicInfo(
+                name=name,
+                msgtype=msgtypes.pop() if len(msgtypes) == 1 else '<several>',
+                serialization_format=formats.pop() if len(formats) == 1 else '<several>',
+                message_count=None,
+            )
+
+    def _connect(self, path: Path) -> list[tuple[int, str, str, str]]:
+        if self._db is not None:
+            self._db.close()
+        self._db = sqlite3.connect(f'file:{path}?mode=ro&immutable=1', uri=True)
+        return self._db.execute(
+            'SELECT id, name, type, serialization_format FROM topics').fetchall()
+
+    def _patched_copy(self, path: Path) -> Path:
+        folder = Path(tempfile.mkdtemp(prefix='spring_balance_salvage_'))
+        self._temporary = folder
+        copy = folder / path.name
+        shutil.copyfile(path, copy)
+        with copy.open('r+b') as stream:
+            stream.seek(24)
+            (counter,) = struct.unpack('>I', stream.read(4))
+            stream.seek(92)
+            stream.write(struct.pack('>I', (counter + 1) & 0xFFFFFFFF))
+        return copy
+
+    def topics(self) -> dict[str, TopicInfo]:
+        return self._topics
+
+    def messages(self, topic: str) -> Iterator[tuple[int, bytes]]:
+        ids = self._ids.get(topic, [])
+        if not ids:
+            return
+        marks = ','.join('?' * len(ids))
+        assert self._db is not None
+        cursor = self._db.execute(
+            f'SELECT timestamp, data FROM messages WHERE topic_id IN ({marks}) ORDER BY id', ids)
+        for timestamp, data in cursor:  # row by row: an error keeps the rows before it
+            yield int(timestamp), bytes(data)
+
+    def close(self) -> None:
+        if self._db is not None:
+            self._db.close()
+            self._db = None
+        if self._temporary is not None:
+            shutil.rmtree(self._temporary, ignore_errors=True)
+            self._temporary = None
+
+
+def _open_file(path: Path, notes: list[str], salvaged: list[str]) -> tuple[_Source, str]:
+    storage = detect_storage(path)
+    try:
+        return _RosbagsSource(path, storage), storage
+    except Exception as err:  # noqa: BLE001 - rosbags, apsw or OS errors: try the scanner
+        reason = f'{type(err).__name__}: {err}'
+    source: _Source = _McapScanner(path) if storage == 'mcap' else _SqliteScanner(path)
+    notes.append(f'{path}: damaged ({reason}); reading what is readable')
+    salvaged.append(str(path))
+    return source, storage
+
+
+# --------------------------------------------------------------------------------------------
+# The reader
+# --------------------------------------------------------------------------------------------
+
+
+class BagReader:
+    """One input recording, opened; iterate :meth:`chunks` for a topic's raw messages.
+
+    Parameters
+    ----------
+    path : str or Path
+        A rosbag2 directory or a storage file (``.mcap``, ``.db3`` or any name).
+
+    Raises
+    ------
+    BagError
+        When the input does not exist or nothing in it can be read.
+
+    Examples
+    --------
+    >>> with BagReader('recording') as bag:            # doctest: +SKIP
+    ...     for chunk in bag.chunks('/joint_states'):
+    ...         print(len(chunk), chunk.log_time[0])
+    ...     print(bag.problems)
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        self.problems: list[str] = []
+        self._sources: list[_Source] = []
+        if not self.path.exists():
+            raise BagError(f'{self.path}: no such file or directory')
+        notes: list[str] = []
+        salvaged: list[str] = []
+        try:
+            storage, files = self._open(notes, salvaged)
+        except BaseException:
+            self.close()
+            raise
+        topics: dict[str, list[TopicInfo]] = {}
+        for source in self._sources:
+            for name, topic in source.topics().items():
+                topics.setdefault(name, []).append(topic)
+        merged = []
+        for name, parts in sorted(topics.items()):
+            msgtypes = {part.msgtype for part in parts}
+            counts = [part.message_count for part in parts]
+            merged.append(TopicInfo(
+                name=name,
+                msgtype=msgtypes.pop() if len(msgtypes) == 1 else '<several>',
+                serialization_format=parts[0].serialization_format,
+                message_count=None if None in counts else sum(counts),  # type: ignore[arg-type]
+                digest=parts[0].digest,
+            ))
+        self.notes = tuple(notes)
+        self.info = BagInfo(path=str(path), storage=storage, files=tuple(files),
+                            topics=tuple(merged), salvaged=tuple(salvaged))
+
+    def _open(self, notes: list[str], salvaged: list[str]) -> tuple[str, list[str]]:
+        path = self.path
+        if not path.is_dir():
+            source, storage = _open_file(path, notes, salvaged)
+            self._sources.append(source)
+            return storage, [str(path)]
+        files, note = storage_files(path)
+        if note is None and (path / 'metadata.yaml').is_file():
+            try:
+                source = _RosbagsSource(path, None)
+            except Exception as err:  # noqa: BLE001 - fall back to the files one by one
+                notes.append(f'{path}: rosbags cannot open the directory ({err}); reading its '
+                             f'storage files one by one')
+            else:
+                self._sources.append(source)
+                storages = {detect_storage(file) for file in files} or {'mcap'}
+                return storages.pop() if len(storages) == 1 else 'mixed', [str(f) for f in files]
+        elif note is not None:
+            notes.append(note)
+        if not files:
+            raise BagError(f'{path}: a directory without a rosbag2 storage file '
+                           f'(.mcap or .db3)')
+        storages = set()
+        for file in files:
+            source, storage = _open_file(file, notes, salvaged)
+            self._sources.append(source)
+            storages.add(storage)
+        return storages.pop() if len(storages) == 1 else 'mixed', [str(f) for f in files]
+
+    # -- context manager ---------------------------------------------------------------------
+
+    def __enter__(self) -> BagReader:
+        """Return the reader."""
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 traceback: TracebackType | None) -> None:
+        """Close the reader."""
+        self.close()
+
+    def close(self) -> None:
+        """Close every storage (idempotent)."""
+        sources, self._sources = self._sources, []
+        for source in sources:
+            try:
+                source.close()
+            except Exception:  # noqa: BLE001, S110 - closing a damaged file must not raise
+                pass
+
+    # -- topics -------------------------------------------------------------------------------
+
+    def require_topic(self, topic: str, msgtype: str = JOINT_STATE) -> TopicInfo:
+        """Return ``topic``'s info, checked against the Jazzy definition of ``msgtype``.
+
+        Raises
+        ------
+        BagError
+            When the topic is absent, has another type, or is not CDR.
+        """
+        info = self.info.topic(topic)
+        if info is None:
+            names = ', '.join(t.name for t in self.info.topics) or 'none'
+            raise BagError(f'{self.path}: no topic {topic!r} (topics: {names})')
+        if info.msgtype != msgtype:
+            raise BagError(f'{self.path}: topic {topic!r} is {info.msgtype}, not {msgtype}')
+        if info.serialization_format != 'cdr':
+            raise BagError(f'{self.path}: topic {topic!r} is serialised as '
+                           f'{info.serialization_format!r}, not cdr')
+        expected = _jazzy_hash(msgtype)
+        if info.digest and expected and info.digest != expected:
+            self.problems.append(
+                f'{self.path}: the recorder\'s {msgtype} type hash {info.digest} differs from '
+                f'Jazzy\'s {expected}; decoding with the Jazzy definition')
+        return info
+
+    # -- messages -------------------------------------------------------------------------------
+
+    def chunks(self, topic: str, *, chunk_size: int = DEFAULT_CHUNK_SIZE) -> Iterator[RawChunk]:
+        """Yield the topic's messages in storage (log time) order, ``chunk_size`` at a time.
+
+        When a storage fails part way (a damaged file), what was read is yielded, the failure
+        is appended to :attr:`problems`, and reading goes on with the next storage file.
+        """
+        if chunk_size < 1:
+            raise ValueError(f'chunk_size must be positive, got {chunk_size}')
+        for source in self._sources:
+            iterator = source.messages(topic)
+            read = 0
+            done = False
+            while not done:
+                times: list[int] = []
+                data: list[bytes] = []
+                try:
+                    for log_time, raw in islice(iterator, chunk_size):
+                        times.append(log_time)
+                        data.append(raw)
+                except Exception as err:  # noqa: BLE001 - a damaged storage: keep what was read
+                    self.problems.append(
+                        f'{source.name}: reading stopped after {read + len(data)} messages on '
+                        f'{topic}: {err}')
+                    done = True
+                else:
+                    done = len(data) < chunk_size
+                read += len(data)
+                if data:
+                    yield RawChunk(np.array(times, dtype=np.int64), data)
+
+    def first_string(self, topic: str) -> str | None:
+        """Return the ``data`` of the first ``std_msgs/String`` on ``topic``, or None.
+
+        Used for ``/robot_description``, which launch files record once at the start.
+        """
+        info = self.info.topic(topic)
+        if info is None or info.msgtype != STRING:
+            return None
+        for chunk in self.chunks(topic, chunk_size=1):
+            return _decode_string(chunk.data[0])
+        return None
+
+
+def _decode_string(raw: bytes) -> str | None:
+    """Decode a CDR ``std_msgs/String`` (None when malformed)."""
+    if len(raw) < 9 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    (length,) = struct.unpack_from('<I' if raw[1] == 1 else '>I', raw, 4)
+    if length < 1 or 8 + length > len(raw):
+        return None
+    try:
+        return raw[8:8 + length - 1].decode()
+    except UnicodeDecodeError:
+        return None
+
+
+_HASHES: dict[str, str] = {}
+
+
+def _jazzy_hash(msgtype: str) -> str:
+    """Return the RIHS01 hash of ``msgtype`` in the Jazzy typestore ('' when unknown)."""
+    if msgtype not in _HASHES:
+        typestore = get_typestore(Stores.ROS2_JAZZY)
+        try:
+            _HASHES[msgtype] = typestore.hash_rihs01(msgtype)
+        except Exception:  # noqa: BLE001 - an unknown type: nothing to compare with
+            _HASHES[msgtype] = ''
+    return _HASHES[msgtype]

@@ -1,0 +1,204 @@
+"""``spring_balance bag``: joint_states recordings in; the node's topics, a summary, plots out.
+
+Reads rosbag2 directories or storage files (MCAP or sqlite3, detected), evaluates every
+JointState with the core in batches (streaming: memory stays flat for any length of bag) and
+prints the summary. ``--out`` writes the node's topics into a new MCAP bag (one per input, in
+the ``--out`` folder, when there are several inputs), ``--csv`` one row per evaluated message,
+``--report`` ``summary.json`` (what ``--json`` prints) and PNG plots. Damaged messages are
+skipped and counted; a damaged bag is read as far as possible, with a warning.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+import re
+import sys
+from typing import Any
+
+from spring_balance_ros import resources
+from spring_balance_ros.bag.analysis import (
+    AnalysisOptions, DEFAULT_SERIES_BUCKETS, DEFAULT_TOPIC)
+from spring_balance_ros.bag.merge import DEFAULT_MAX_ENTRIES
+from spring_balance_ros.bag.parallel import analyse_inputs, check_inputs, ModelSource
+from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
+from spring_balance_ros.bag.report import plot_inputs, write_summary
+from spring_balance_ros.bag.writer import OutputError
+from spring_balance_ros.cli.common import format_table, InputError
+from spring_balance_ros.cli.progress import ProgressBar
+from spring_balance_ros.core.config import load_config
+
+COMMAND = 'bag'
+HELP = ('analyse joint_states recordings (rosbag2, MCAP or sqlite3): torques, efficiency and '
+        'energy, the node\'s topics into a new bag, a report with plots')
+ROBOT_DESCRIPTION_TOPIC = '/robot_description'
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument('inputs', nargs='+', metavar='INPUT',
+                        help='rosbag2 directory or storage file (.mcap, .db3)')
+    parser.add_argument('--config', metavar='C',
+                        help='YAML config (default: the shipped example arm); without '
+                             'robot.urdf the bag\'s /robot_description is used')
+    parser.add_argument('--topic', default=DEFAULT_TOPIC,
+                        help='the sensor_msgs/JointState topic (default: %(default)s)')
+    parser.add_argument('--out', metavar='OUT',
+                        help='write the node\'s topics (/spring_balance/...) into this new MCAP '
+                             'bag; with several inputs, a folder with one bag per input')
+    parser.add_argument('--csv', metavar='F', help='one row per evaluated message')
+    parser.add_argument('--report', metavar='DIR', help='write summary.json and PNG plots')
+    parser.add_argument('--jobs', type=int, default=1, metavar='N',
+                        help='analyse several inputs in N parallel processes (default: 1)')
+    parser.add_argument('--chunk-size', type=int, default=DEFAULT_CHUNK_SIZE, metavar='M',
+                        help='messages evaluated at a time (default: %(default)s)')
+    parser.add_argument('--max-entries', type=int, default=DEFAULT_MAX_ENTRIES, metavar='K',
+                        help='skip messages with more names (default: %(default)s, as the node)')
+
+
+def _stem(path: str) -> str:
+    name = Path(path.rstrip('/')).name
+    for suffix in ('.mcap', '.db3'):
+        if name.endswith(suffix):
+            name = name[:-len(suffix)]
+    return re.sub(r'[^A-Za-z0-9_.-]', '_', name) or 'input'
+
+
+def _outputs(out: str | None, inputs: list[str]) -> list[Path | None]:
+    if out is None:
+        return [None] * len(inputs)
+    target = Path(out)
+    if len(inputs) == 1:
+        paths = [target]
+    else:
+        if target.exists() and not target.is_dir():
+            raise OutputError(f'{target}: with several inputs --out must be a folder')
+        seen: dict[str, int] = {}
+        paths = []
+        for path in inputs:
+            stem = _stem(path)
+            seen[stem] = seen.get(stem, 0) + 1
+            paths.append(target / (stem if seen[stem] == 1 else f'{stem}_{seen[stem]}'))
+    for path in paths:
+        if path.exists():
+            raise OutputError(f'{path}: exists already; not overwriting a bag')
+    if len(inputs) > 1:
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+        except OSError as err:
+            raise OutputError(f'{target}: cannot create the folder: {err.strerror}') from None
+    return paths
+
+
+def _model_source(config: str, first_input: str) -> ModelSource:
+    loaded = load_config(config)
+    if loaded.urdf_path is not None:
+        return ModelSource(config)
+    with BagReader(first_input) as bag:
+        urdf = bag.first_string(ROBOT_DESCRIPTION_TOPIC)
+    if urdf is None:
+        raise InputError(f'{config}: robot.urdf is not set and {first_input} has no '
+                         f'{ROBOT_DESCRIPTION_TOPIC} (std_msgs/String) to take it from')
+    return ModelSource(config, urdf, f'{first_input}:{ROBOT_DESCRIPTION_TOPIC}')
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    if args.jobs < 1:
+        raise InputError(f'--jobs must be at least 1, got {args.jobs}')
+    if args.chunk_size < 1:
+        raise InputError(f'--chunk-size must be at least 1, got {args.chunk_size}')
+    if args.max_entries < 1:
+        raise InputError(f'--max-entries must be at least 1, got {args.max_entries}')
+    inputs = [str(path) for path in args.inputs]
+    config = str(args.config) if args.config else str(resources.config_path())
+    infos = check_inputs(inputs, args.topic)  # every input readable, before any work
+    source = _model_source(config, inputs[0])
+    outputs = _outputs(args.out, inputs)
+    if args.csv is not None and Path(args.csv).is_dir():
+        raise OutputError(f'{args.csv}: is a directory, not a CSV file')
+    options = AnalysisOptions(
+        topic=args.topic, chunk_size=args.chunk_size, max_entries=args.max_entries,
+        series_buckets=DEFAULT_SERIES_BUCKETS if args.report else 0)
+    counts = [info.message_count for info in infos]
+    total = sum(count for count in counts if count is not None)
+    bar = ProgressBar('bag')
+    done = 0
+
+    def progress(count: int) -> None:
+        nonlocal done
+        done += count
+        if total:
+            bar(min(done, total), total)
+
+    summary, results = analyse_inputs(inputs, source, options=options, outputs=outputs,
+                                      csv=args.csv, jobs=args.jobs, progress=progress)
+    if total and done < total:
+        bar(total, total)
+    result = summary.to_dict()
+    result['outputs'] = {
+        'bags': [None if path is None else str(path) for path in outputs],
+        'csv': args.csv,
+        'report': None,
+    }
+    if source.urdf_source is not None:
+        result['robot_description'] = source.urdf_source
+    if args.report:
+        plots = plot_inputs(args.report, [item.series for item in results], inputs,
+                            summary.joints)
+        result['outputs']['report'] = {
+            'summary': str(Path(args.report) / 'summary.json'),
+            'plots': [str(path) for path in plots],
+        }
+        write_summary(args.report, result)
+    if args.json:  # the text form lists them itself
+        for warning in result['warnings']:
+            print(f'spring_balance bag: warning: {warning}', file=sys.stderr)
+    return result
+
+
+def _number(value: float | None) -> float:
+    return float('nan') if value is None else float(value)
+
+
+def format_text(result: dict[str, Any]) -> str:
+    lines = [f'{result["messages"]} messages on {result["topic"]} in '
+             f'{len(result["inputs"])} input(s), {result["evaluated"]} evaluated, '
+             f'{result["duration_s"]:.1f} s of recording']
+    for reason, count in result['skipped'].items():
+        if count:
+            example = result['skipped_examples'].get(reason, '')
+            lines.append(f'  skipped {count}: {reason}' + (f' (e.g. {example})' if example
+                                                           else ''))
+    if result['evaluated']:
+        rows = [
+            [joint, _number(result['peak_abs_gravity'][k]),
+             _number(result['peak_abs_residual'][k]), _number(result['rms_residual'][k]),
+             _number(result['peak_counter_torque'][k]),
+             _number(result['mean_joint_efficiency'][k])]
+            for k, joint in enumerate(result['joints'])]
+        lines += ['', format_table(
+            ['joint', 'peak |g|', 'peak |r|', 'rms r', 'peak C', 'mean eff'], rows)]
+        energy = result['energy']
+        saved = energy['saved_fraction']
+        lines += [
+            '',
+            f'mean system efficiency {_number(result["mean_system_efficiency"]):.4f} '
+            f'(min {_number(result["min_system_efficiency"]):.4f})',
+            f'actuator work against gravity: {energy["without_springs"]:.4g} J without '
+            f'springs, {energy["with_springs"]:.4g} J with them'
+            + ('' if saved is None or saved != saved else f' ({100 * saved:.1f} % saved)'),
+        ]
+    outputs = result['outputs']
+    for path in outputs['bags']:
+        if path is not None:
+            lines.append(f'wrote {path}')
+    if outputs['csv']:
+        lines.append(f'wrote {outputs["csv"]}')
+    if outputs['report']:
+        lines.append(f'wrote {outputs["report"]["summary"]} and '
+                     f'{len(outputs["report"]["plots"])} plots')
+    for warning in result['warnings']:
+        lines.append(f'WARNING: {warning}')
+    if not result['complete']:
+        lines.append('WARNING: some input was damaged; the numbers cover what was readable')
+    return '\n'.join(lines)
+

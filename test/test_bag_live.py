@@ -1,0 +1,129 @@
+"""Live / bag equivalence: for the same input messages the bag tool writes what the node publishes.
+
+The node builds its output messages with ``spring_balance_ros.node.messages`` (rclpy message
+classes) from ``model.evaluate`` of the merged positions. Here the same messages are built with
+rclpy and compared with what ``evaluation_messages`` (the function the bag tool writes with)
+serialises, deserialised by rclpy: equal messages. (Bytes are not compared with
+``rclpy.serialization.serialize_message``: rmw_fastrtps leaves its padding uninitialised and
+appends its size estimate's slack, so its bytes differ from run to run; the canonical CDR the
+bag tool writes deserialises to the very same message.) Then the bag tool's output for a
+recording is compared with the node's path applied to each recorded message.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore, Stores
+
+from spring_balance_ros.bag.analysis import analyse_input
+from spring_balance_ros.bag.cdr import encode_joint_states
+from spring_balance_ros.bag.topics import (
+    evaluation_messages, JOINT_STATE_FIELDS, output_topic_name, SYSTEM_EFFICIENCY)
+from spring_balance_ros.bag.writer import write_raw_bag
+
+rclpy_serialization = pytest.importorskip('rclpy.serialization')
+node_messages = pytest.importorskip('spring_balance_ros.node.messages')
+merger_module = pytest.importorskip('spring_balance_ros.node.joint_state_merger')
+builtin_interfaces = pytest.importorskip('builtin_interfaces.msg')
+std_msgs = pytest.importorskip('std_msgs.msg')
+sensor_msgs = pytest.importorskip('sensor_msgs.msg')
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def node_outputs(model, header, positions) -> dict[str, object]:
+    """The rclpy messages the node publishes for one complete configuration."""
+    evaluation = model.evaluate(positions)
+    out = {}
+    for field in node_messages.TORQUE_FIELDS:
+        message = node_messages.fill_joint_state(
+            node_messages.joint_state_template(model.joint_names), header,
+            getattr(evaluation, field))
+        # the node reuses its templates; keep a copy of what was published
+        out[field] = rclpy_serialization.deserialize_message(
+            rclpy_serialization.serialize_message(message), type(message))
+    out[node_messages.SYSTEM_EFFICIENCY_TOPIC] = node_messages.float64(
+        evaluation.system_efficiency)
+    return out
+
+
+def as_rclpy(field: str, data: bytes) -> object:
+    """Our bytes, deserialised by rclpy into the node's message class."""
+    kind = std_msgs.Float64 if field == SYSTEM_EFFICIENCY else sensor_msgs.JointState
+    return rclpy_serialization.deserialize_message(data, kind)
+
+
+def test_the_topics_are_the_nodes():
+    assert tuple(node_messages.TORQUE_FIELDS) == JOINT_STATE_FIELDS
+    assert node_messages.SYSTEM_EFFICIENCY_TOPIC == SYSTEM_EFFICIENCY
+
+
+@pytest.mark.parametrize('frame_id', ['', 'base_link', 'wörld'])
+def test_evaluation_messages_are_the_nodes_messages(default_model, frame_id):
+    rng = np.random.default_rng(5)
+    for sec, nanosec in ((0, 0), (1_700_000_000, 999_999_999), (-3, 7)):
+        q = rng.uniform(-1.5, 1.5, size=len(default_model.joint_names))
+        header = std_msgs.Header(stamp=builtin_interfaces.Time(sec=sec, nanosec=nanosec),
+                                 frame_id=frame_id)
+        ours = evaluation_messages(default_model.evaluate(q), sec, nanosec, frame_id)
+        theirs = node_outputs(default_model, header, q)
+        assert list(ours) == list(theirs)
+        for field, data in ours.items():
+            assert as_rclpy(field, data[0]) == theirs[field]
+            # and ours is canonical CDR: rosbags re-serialises it to the same bytes
+            msgtype = ('std_msgs/msg/Float64' if field == SYSTEM_EFFICIENCY
+                       else 'sensor_msgs/msg/JointState')
+            assert TYPESTORE.serialize_cdr(TYPESTORE.deserialize_cdr(data[0], msgtype),
+                                           msgtype) == data[0]
+
+
+def test_a_recording_gives_what_the_node_publishes(tmp_path, default_model):
+    """Partial messages from two drivers, bad ones in between: the node's merger decides."""
+    model = default_model
+    joints = model.joint_names
+    rng = np.random.default_rng(11)
+    raw, log, feed = [], [], []
+    for k in range(60):
+        stamp = 1_700_000_000 * 10**9 + k * 10_000_000
+        kind = k % 4
+        if kind == 0:  # the arm driver: the first two joints
+            names, values = joints[:2], rng.uniform(-1, 1, 2)
+        elif kind == 1:  # the wrist driver, with an extra joint the model lacks
+            names, values = (joints[2], 'gripper'), rng.uniform(-1, 1, 2)
+        elif kind == 2:  # everything
+            names, values = joints, rng.uniform(-1, 1, 3)
+        else:  # a NaN on a model joint: dropped whole
+            names, values = joints, np.array([0.1, np.nan, 0.2])
+        raw.append(encode_joint_states(stamp // 10**9, stamp % 10**9, 'base', names,
+                                       np.zeros((1, 0)), position=values[None])[0])
+        log.append(stamp + 1000)
+        feed.append((stamp, names, values))
+    write_raw_bag(tmp_path / 'in', '/joint_states', 'sensor_msgs/msg/JointState', log, raw)
+    analyse_input(tmp_path / 'in', model, output=tmp_path / 'out')
+
+    merger = merger_module.JointStateMerger(joints)
+    expected = []
+    for stamp, names, values in feed:  # the node's callback, minus rclpy
+        if merger.merge(list(names), values) is None and merger.complete:
+            header = std_msgs.Header(stamp=builtin_interfaces.Time(
+                sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id='base')
+            expected.append((stamp + 1000, node_outputs(model, header, merger.positions)))
+
+    assert len(expected) > 20
+    got: dict[str, list[tuple[int, bytes]]] = {}
+    with AnyReader([tmp_path / 'out'], default_typestore=TYPESTORE) as reader:
+        for connection, timestamp, data in reader.messages():
+            got.setdefault(connection.topic, []).append((timestamp, data))
+    for field in (*JOINT_STATE_FIELDS, SYSTEM_EFFICIENCY):
+        topic = got[output_topic_name(field)]
+        assert [t for t, _ in topic] == [t for t, _ in expected]
+        for (_, ours), (_, theirs) in zip(topic, expected, strict=True):
+            a, b = as_rclpy(field, ours), theirs[field]
+            if field == SYSTEM_EFFICIENCY:  # batch and single evaluation: the last bits only
+                assert a.data == pytest.approx(b.data, abs=1e-9)
+            else:
+                assert a.header == b.header and list(a.name) == list(b.name)
+                assert len(a.position) == len(a.velocity) == 0
+                np.testing.assert_allclose(a.effort, b.effort, rtol=0, atol=1e-9)

@@ -29,6 +29,9 @@ from spring_balance_ros.core.errors import SpringBalanceError
 
 SUBCOMMAND_MODULES = (
     'spring_balance_ros.cli.report',
+    'spring_balance_ros.cli.demo',
+    'spring_balance_ros.cli.simulate',
+    'spring_balance_ros.cli.bag',
     'spring_balance_ros.cli.balancer',
 )
 

@@ -253,6 +253,8 @@ class BalanceModel:
                                          and robot.model.nq == robot.model.nv)
         self._data = robot.model.createData()
         self._laws = tuple(item.spring.law for item in resolved)
+        self._zfl_stiffness = np.array(
+            [resolved[index].spring.law.stiffness for index in self._zfl_springs])[:, None]
 
     def _prepare_split_sums(self) -> None:
         """Matrices summing the pair terms: per actuated joint, and per spring for e_S.
@@ -276,9 +278,24 @@ class BalanceModel:
         for row, (pair, joint) in enumerate(reduced):
             split_sums[joint if plan.pair_ground[pair] else joints + joint, row] = 1.0
         self._split_sums = split_sums
-        self._pseudo_sums = np.vstack([plan.pair_ground.astype(float)[None],
-                                       (~plan.pair_ground).astype(float)[None],
-                                       plan.efficiency_x.T, plan.efficiency_y.T])
+        # One matrix for every magnitude sum, on abs([pair torques; pseudo-stiffnesses]). Rows:
+        # C_1..C_n; then the numerators of e_1..e_n, e_sys and e_S of each spring
+        # (B_u + C_u / 2, X + M / 2, x_s); then their denominators (B_u + C_u, X + M, x_s + y_s),
+        # so that one division gives every efficiency.
+        springs = plan.efficiency_x.shape[1]
+        columns = len(reduced) + plan.pair_count
+        balancing, counter = np.zeros((joints + 1, columns)), np.zeros((joints + 1, columns))
+        balancing[:joints, :len(reduced)] = split_sums[:joints]
+        counter[:joints, :len(reduced)] = split_sums[joints:]
+        balancing[joints, len(reduced):] = plan.pair_ground
+        counter[joints, len(reduced):] = ~plan.pair_ground
+        spring_x, spring_y = np.zeros((springs, columns)), np.zeros((springs, columns))
+        spring_x[:, len(reduced):] = plan.efficiency_x.T
+        spring_y[:, len(reduced):] = plan.efficiency_y.T
+        self._magnitude_sums = np.vstack([
+            counter[:joints],
+            balancing + 0.5 * counter, spring_x,
+            balancing + counter, spring_x + spring_y])
         self._pair_moving = ~plan.pair_ground
 
     def _peak_counter_torque(self, neutral: Frames) -> np.ndarray:
@@ -423,29 +440,32 @@ class BalanceModel:
             spring_torque += self._other_moment_scatter @ (
                 moments[zfl_entries:] * per_length[self._other_entry_spring])
 
-        pair_torque = terms[self._pair_terms.torque]
-        if self._pair_reduce is not None:
-            pair_torque = self._pair_reduce @ pair_torque
+        pair_terms = self._pair_terms
+        if self._pair_reduce is None:  # torques and pseudo-stiffnesses are adjacent terms
+            pair_block = terms[pair_terms.torque.start:pair_terms.pseudo.stop]
+            pair_torque = terms[pair_terms.torque]
+        else:
+            pair_torque = self._pair_reduce @ terms[pair_terms.torque]
+            pair_block = np.concatenate((pair_torque, terms[pair_terms.pseudo]))
         joints = len(self.joint_names)
         signed = self._split_sums @ pair_torque
-        pseudo_terms = terms[self._pair_terms.pseudo]
-        if scratch is None:
-            magnitude = self._split_sums @ np.abs(pair_torque)
-            pseudo = self._pseudo_sums @ np.abs(pseudo_terms)
-        else:
-            magnitude = self._split_sums @ np.abs(
-                pair_torque, out=scratch.array(self, 'pair magnitude', pair_torque.shape))
-            pseudo = self._pseudo_sums @ np.abs(
-                pseudo_terms, out=scratch.array(self, 'pseudo magnitude', pseudo_terms.shape))
-        springs = len(self.springs)
+        absolute = (np.abs(pair_block) if scratch is None else
+                    np.abs(pair_block, out=scratch.array(self, 'pair magnitude', pair_block.shape)))
+        sums = self._magnitude_sums @ absolute
+        ratios = len(sums) - joints >> 1  # e_1..e_n, e_sys, e_S per spring
+        numerator, denominator = sums[joints:joints + ratios], sums[joints + ratios:]
+        efficiency = np.divide(numerator, denominator, out=np.ones_like(numerator),
+                               where=denominator > 0.0)  # 1 where nothing is spanned
+        if self._efficiency_undefined.size:
+            efficiency[joints + 1 + self._efficiency_undefined] = np.nan
         return SpringColumns(
             spring_torque=spring_torque,
             balancing_torque=signed[:joints],
             internal_torque=signed[joints:],
-            counter_torque=magnitude[joints:],
-            joint_efficiency=_efficiency(magnitude[:joints], magnitude[joints:]),
-            system_efficiency=_efficiency(pseudo[0:1], pseudo[1:2]),
-            spring_efficiency=self._spring_efficiency(pseudo[2:2 + springs], pseudo[2 + springs:]),
+            counter_torque=sums[:joints],
+            joint_efficiency=efficiency[:joints],
+            system_efficiency=efficiency[joints:joints + 1],
+            spring_efficiency=efficiency[joints + 1:],
             spring_length=length,
             spring_tension=tension,
             spring_energy=energy,
@@ -453,20 +473,20 @@ class BalanceModel:
 
     def _tension_and_energy(self, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each spring's T and E (its law) for lengths ``(S, N)``."""
+        if self._other_springs.size == 0:  # all zero free length: T = k l, E = T l / 2
+            tension = self._zfl_stiffness * length
+            return tension, 0.5 * tension * length
         tension = np.empty_like(length)
         energy = np.empty_like(length)
-        for index, law in enumerate(self._laws):
+        if self._zfl_springs.size:
+            zfl_length = length[self._zfl_springs]
+            tension[self._zfl_springs] = zfl_tension = self._zfl_stiffness * zfl_length
+            energy[self._zfl_springs] = 0.5 * zfl_tension * zfl_length
+        for index in self._other_springs:
+            law = self._laws[index]
             tension[index] = law.tension(length[index])
             energy[index] = law.energy(length[index])
         return tension, energy
-
-    def _spring_efficiency(self, balancing: np.ndarray, balanced: np.ndarray) -> np.ndarray:
-        """x / (x + y) per spring, 1 where x + y = 0, NaN where not defined."""
-        total = balancing + balanced
-        efficiency = np.divide(balancing, total, out=np.ones_like(total), where=total > 0.0)
-        if self._efficiency_undefined.size:
-            efficiency[self._efficiency_undefined] = np.nan
-        return efficiency
 
     def energy(self, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Gravitational and elastic energy ``(N,)`` each, for finite-difference checks.
@@ -499,10 +519,3 @@ class SpringColumns(NamedTuple):
     spring_length: np.ndarray
     spring_tension: np.ndarray
     spring_energy: np.ndarray
-
-
-def _efficiency(balancing: np.ndarray, counter: np.ndarray) -> np.ndarray:
-    """(B + C / 2) / (B + C), and 1 where B + C = 0."""
-    total = balancing + counter
-    return np.divide(balancing + 0.5 * counter, total, out=np.ones_like(total),
-                     where=total > 0.0)

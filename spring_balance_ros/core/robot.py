@@ -192,6 +192,14 @@ class Robot:
             self.mimic_matrix[index_v, self._index[source_name]] = joint.multiplier
             self.mimic_offset[index_v] = joint.offset
         self.has_mimic = len(self.actuated_joints) != len(joints)
+        # Pinocchio q from model positions: one slot per joint, (cos, sin) for continuous ones
+        joint_models = [model.joints[joint.body] for joint in joints]
+        plain = [item for item in joint_models if item.nq == 1]
+        continuous = [item for item in joint_models if item.nq == 2]
+        self._plain_q = np.array([item.idx_q for item in plain], dtype=np.intp)
+        self._plain_v = np.array([item.idx_v for item in plain], dtype=np.intp)
+        self._continuous_q = np.array([item.idx_q for item in continuous], dtype=np.intp)
+        self._continuous_v = np.array([item.idx_v for item in continuous], dtype=np.intp)
 
         self.base_model = model
         self.payload = payload
@@ -291,15 +299,13 @@ class Robot:
 
     def pinocchio_configuration(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio ``q`` (nq) for one configuration: continuous joints as (cos, sin)."""
-        full = self.full_positions(q)
+        full = self.full_positions(q) if self.has_mimic else np.asarray(q, dtype=float)
         q_pin = np.empty(self.model.nq)
-        for joint in self.all_joints:
-            joint_model = self.model.joints[joint.body]
-            value = full[joint_model.idx_v]
-            if joint_model.nq == 2:
-                q_pin[joint_model.idx_q:joint_model.idx_q + 2] = (np.cos(value), np.sin(value))
-            else:
-                q_pin[joint_model.idx_q] = value
+        q_pin[self._plain_q] = full[self._plain_v]
+        if self._continuous_q.size:
+            angles = full[self._continuous_v]
+            q_pin[self._continuous_q] = np.cos(angles)
+            q_pin[self._continuous_q + 1] = np.sin(angles)
         return q_pin
 
     def reduce_torque(self, tau_full: np.ndarray) -> np.ndarray:

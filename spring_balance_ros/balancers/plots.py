@@ -17,31 +17,17 @@ from spring_balance_ros.balancers.errors import BalancerError
 from spring_balance_ros.balancers.optimise import PivotOptimum, mean_error_grid
 from spring_balance_ros.balancers.pivot import PivotBalancer, PivotEvaluation, PivotGeometry
 from spring_balance_ros.balancers.structures import ArmParameters, TABLE_1
+from spring_balance_ros.plotting import new_figure, save_png
 
 
 def _figure(title: str, xlabel: str, ylabel: str) -> tuple[Any, Any]:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    figure = Figure(figsize=(7.0, 4.5), dpi=100)
-    FigureCanvasAgg(figure)
+    figure = new_figure(width_in=7.0, height_in=4.5)
     axes = figure.add_subplot(1, 1, 1)
     axes.set_title(title)
     axes.set_xlabel(xlabel)
     axes.set_ylabel(ylabel)
     axes.grid(True, alpha=0.3)
     return figure, axes
-
-
-def _save(figure: Any, path: Path) -> Path:
-    path = Path(path)
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        figure.tight_layout()
-        figure.savefig(path, format='png')
-    except OSError as err:
-        raise BalancerError(f'cannot write plot {path}: {err.strerror or err}') from err
-    return path
 
 
 def _sorted_curve(theta: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -58,7 +44,7 @@ def plot_error_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray]], path:
         axes.plot(*_sorted_curve(theta, error), label=label)
     axes.axhline(0.0, color='black', linewidth=0.8)
     axes.legend(fontsize='small')
-    return _save(figure, path)
+    return save_png(figure, path)
 
 
 def plot_torque_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
@@ -70,7 +56,7 @@ def plot_torque_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
         axes.plot(*_sorted_curve(theta, torque), label=label)
     axes.plot(*_sorted_curve(*gravity), 'k:', linewidth=2.0, label='gravity torque C')
     axes.legend(fontsize='small')
-    return _save(figure, path)
+    return save_png(figure, path)
 
 
 def plot_mean_error(x: np.ndarray, series: Mapping[str, np.ndarray], path: Path, *, title: str,
@@ -81,7 +67,7 @@ def plot_mean_error(x: np.ndarray, series: Mapping[str, np.ndarray], path: Path,
         values = np.asarray(values, dtype=float)
         axes.plot(x, np.where(np.isfinite(values), values, np.nan), marker='.', label=label)
     axes.legend(fontsize='small')
-    return _save(figure, path)
+    return save_png(figure, path)
 
 
 def plot_error_map(angles_deg: np.ndarray, ratios: np.ndarray, grid: np.ndarray, path: Path, *,
@@ -98,7 +84,7 @@ def plot_error_map(angles_deg: np.ndarray, ratios: np.ndarray, grid: np.ndarray,
     if best is not None:
         axes.plot(best[0], best[1], 'r*', markersize=14, label='optimum')
         axes.legend(fontsize='small')
-    return _save(figure, path)
+    return save_png(figure, path)
 
 
 def plot_pivot(balancer: PivotBalancer, evaluation: PivotEvaluation, directory: Path, *,
@@ -216,7 +202,7 @@ def paper_figures(directory: Path, *, arm: ArmParameters = TABLE_1,
             line, = axes.plot(phi, evaluation.spring_torque, label=f'theta1 = {theta1:g} deg')
             axes.plot(phi, evaluation.gravity_torque, ':', color=line.get_color())
         axes.legend(fontsize='small')
-        out[f'fig{number}'] = _save(figure, directory / f'fig{number}_link2_{spring}.png')
+        out[f'fig{number}'] = save_png(figure, directory / f'fig{number}_link2_{spring}.png')
         grid = mean_error_grid(crank=arm.b2, cmax=arm.cmax2, theta=theta2_grid,
                                angles_deg=pivot_angles, ratios=ratios, spring=spring)
         number_mean = str(int(number) + 1)

@@ -33,6 +33,8 @@ SUBCOMMAND_MODULES = (
     'spring_balance_ros.cli.simulate',
     'spring_balance_ros.cli.bag',
     'spring_balance_ros.cli.balancer',
+    'spring_balance_ros.cli.design',
+    'spring_balance_ros.cli.retune',
 )
 
 EXIT_OK = 0

@@ -16,7 +16,8 @@ from spring_balance_ros.core.balance import BalanceModel, BalanceOptions, Evalua
 from spring_balance_ros.core.config import BalanceConfig, load_config, parse_config
 from spring_balance_ros.core.config import springs_to_yaml
 from spring_balance_ros.core.errors import (
-    AttachmentError, ConfigError, DesignError, JointStateError, ModelError, SpringBalanceError)
+    AttachmentError, ConfigError, DesignError, JointStateError, ModelError, OutputError,
+    SpringBalanceError)
 from spring_balance_ros.core.robot import Payload, Robot
 from spring_balance_ros.core.springs import ConstantForce, Linear, Pneumatic, ZeroFreeLength
 from spring_balance_ros.core.workspace import summarise_workspace, workspace_ranges

@@ -29,3 +29,7 @@ class DesignError(SpringBalanceError):
     def __init__(self, message: str, *, best: object = None) -> None:
         super().__init__(message)
         self.best = best
+
+
+class OutputError(SpringBalanceError):
+    """A result (a plot, a config, a bag, a table) cannot be written where it was asked for."""

@@ -44,6 +44,7 @@ from spring_balance_ros.core.attachments import Attachment, Spring
 from spring_balance_ros.core.balance import BalanceModel
 from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
+from spring_balance_ros.core.robot import Robot
 from spring_balance_ros.core.springs import ZeroFreeLength
 from spring_balance_ros.design.parameters import (
     link_length, Parameter, ParameterError)
@@ -300,6 +301,11 @@ def find_configuration(links: int, name: str) -> SpringConfiguration:
                          f'{", ".join(option.name for option in options)})')
 
 
+def _link_name(robot: Robot, body: int) -> str:
+    """The URDF link of a body (the configured ground link for body 0), for an attachment."""
+    return robot.base_link if body == 0 else body_label(robot, body)
+
+
 def _adjustable(slot: SpringSlot) -> tuple[str, ...]:
     """What re-tuning may move (the second paper's Table 2 pattern)."""
     if slot.kind == 'ground':
@@ -351,8 +357,8 @@ def starting_design(
         b = link_fraction * lengths[distal]
         springs.append(Spring(
             slot.name, ZeroFreeLength(stiffness),
-            Attachment(body_label(robot, proximal), distance=a, angle_deg=alpha),
-            Attachment(body_label(robot, distal), distance=b, angle_deg=beta),
+            Attachment(_link_name(robot, proximal), distance=a, angle_deg=alpha),
+            Attachment(_link_name(robot, distal), distance=b, angle_deg=beta),
             _adjustable(slot)))
     problem = problem.with_springs(springs)
     multi = [slot for slot in configuration.slots if slot.spans > 1]

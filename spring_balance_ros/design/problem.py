@@ -8,7 +8,7 @@ grid of the workspace: the largest ``abs(residual_torque)`` per joint.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
-from typing import Mapping, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -151,16 +151,27 @@ class DesignProblem:
         return samples, None, True
 
     def check(self, springs: Sequence[Spring] | None = None, *,
-              step_deg: float | None = None) -> BalanceCheck:
-        """The largest residual of ``springs`` (default: the problem's) over the check grid."""
+              step_deg: float | None = None,
+              max_configurations: int = MAX_CHECK_CONFIGURATIONS,
+              progress: Callable[[int, int], None] | None = None) -> BalanceCheck:
+        """The largest residual of ``springs`` (default: the problem's) over the check grid.
+
+        ``max_configurations`` bounds the grid chosen when ``step_deg`` is None; ``progress`` is
+        called with (done, total) configurations.
+        """
         model = self.model(springs)
-        positions, step, sampled = self.check_configurations(step_deg=step_deg)
+        positions, step, sampled = self.check_configurations(
+            step_deg=step_deg, max_configurations=max_configurations)
         residual = np.zeros(len(model.joint_names))
         gravity = efficiency = 0.0
+        done = 0
         for evaluation in model.iter_batches(positions):
             residual = np.maximum(residual, np.abs(evaluation.residual_torque).max(axis=0))
             gravity = max(gravity, float(np.abs(evaluation.gravity_torque).max()))
             efficiency += float(evaluation.system_efficiency.sum())
+            done += evaluation.positions.shape[0]
+            if progress is not None:
+                progress(done, positions.shape[0])
         return BalanceCheck(residual, gravity, efficiency / max(positions.shape[0], 1),
                             positions.shape[0], step, sampled)
 

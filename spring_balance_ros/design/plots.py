@@ -1,0 +1,103 @@
+"""PNG plots of designs (issue 4, item 6), drawn from the sweeps of ``design.sweeps``.
+
+``plot_torque_sweep``        first paper Fig. 5: per joint, gravity torque, the gravity-balancing
+                             spring torque and the internal counter-torque along a joint sweep
+``plot_parameter_sweeps``    second paper Fig. 7: efficiency index against attachment ratio (a)
+                             and against stiffness (b)
+``plot_payload_sweep``       second paper Fig. 8: efficiency index against payload / link mass
+``plot_pareto``              a two-objective sweep: every balanced design and the Pareto front
+
+matplotlib is imported only when a plot is drawn, and only its Agg canvas is used (no pyplot, no
+display). Every function returns the path it wrote; a path that cannot be written raises a
+``SpringBalanceError`` (a one-line failure on the command line).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from spring_balance_ros.design.optimise import ParetoResult
+from spring_balance_ros.design.sweeps import ParameterSweep, PayloadSweep, TorqueSweep
+from spring_balance_ros.plotting import panels, save_png
+
+def plot_torque_sweep(sweep: TorqueSweep, path: Path, *, title: str = '') -> Path:
+    """One panel per joint: g, the balancing spring torque, the internal torque and C."""
+    evaluation = sweep.evaluation
+    figure, axes = panels(len(sweep.joint_names), title=title or (
+        'Gravity torque, gravity-balancing spring torque and internal counter-torque'))
+    x = sweep.abscissa
+    for column, (item, joint) in enumerate(zip(axes, sweep.joint_names)):
+        item.plot(x, evaluation.gravity_torque[:, column], 'k-', linewidth=2.0,
+                  label='gravity torque g')
+        item.plot(x, evaluation.balancing_torque[:, column], 'C0--', linewidth=1.5,
+                  label='gravity-balancing spring torque')
+        item.plot(x, evaluation.internal_torque[:, column], 'C3-', label='internal torque')
+        item.plot(x, evaluation.counter_torque[:, column], 'C3:', label='counter-torque C')
+        item.set_title(joint)
+        item.set_xlabel(sweep.abscissa_label if sweep.path != 'diagonal'
+                        else 'fraction along the workspace diagonal')
+        item.set_ylabel('torque (N m)')
+    axes[0].legend(fontsize='small')
+    return save_png(figure, path)
+
+
+def plot_parameter_sweeps(sweeps: Sequence[ParameterSweep], directory: Path) -> list[Path]:
+    """Fig. 7: ``efficiency_vs_attachment.png`` and ``efficiency_vs_stiffness.png``.
+
+    Attachment distances are drawn against their ratio a / r, other parameters against their
+    value; the stiffness panel shows each swept spring's (re-solved) stiffness.
+    """
+    directory = Path(directory)
+    paths = []
+    figure, (axes,) = panels(1, title='Efficiency index against the attachment (balance kept)')
+    for sweep in sweeps:
+        x = sweep.values if sweep.attachment_ratio is None else sweep.attachment_ratio
+        axes.plot(x, sweep.efficiency_index, 'o-', markersize=3, label=sweep.parameter.key)
+    axes.set_xlabel('attachment ratio A = a / r (other parameters: their value)')
+    axes.set_ylabel('efficiency index')
+    axes.legend(fontsize='small')
+    paths.append(save_png(figure, directory / 'efficiency_vs_attachment.png'))
+    figure, (axes,) = panels(1, title='Efficiency index against stiffness (balance kept)')
+    for sweep in sweeps:
+        if np.any(np.isfinite(sweep.stiffness)):
+            axes.plot(sweep.stiffness, sweep.efficiency_index, 'o-', markersize=3,
+                      label=f'{sweep.parameter.spring}.stiffness ({sweep.parameter.key} swept)')
+    axes.set_xlabel('stiffness k (N/m)')
+    axes.set_ylabel('efficiency index')
+    axes.legend(fontsize='small')
+    paths.append(save_png(figure, directory / 'efficiency_vs_stiffness.png'))
+    return paths
+
+
+def plot_payload_sweep(sweeps: Sequence[PayloadSweep], path: Path) -> Path:
+    """Fig. 8: efficiency index against payload / (mass of the payload link), one line a mode."""
+    figure, (axes,) = panels(1, title='Efficiency index against payload (balanced at each)')
+    for sweep in sweeps:
+        unit = sweep.link_mass if sweep.link_mass > 0 else 1.0
+        label = ('attachments re-tuned, stiffness fixed' if sweep.adjust == 'attachments'
+                 else 'stiffness re-solved, attachments fixed')
+        axes.plot(sweep.masses / unit, sweep.efficiency_index, 'o-', markersize=3, label=label)
+    link = sweeps[0].link if sweeps else ''
+    axes.set_xlabel(f'payload / mass of {link}' if sweeps and sweeps[0].link_mass > 0
+                    else 'payload (kg)')
+    axes.set_ylabel('efficiency index')
+    axes.legend(fontsize='small')
+    return save_png(figure, path)
+
+
+def plot_pareto(result: ParetoResult, path: Path) -> Path:
+    """Every balanced design evaluated (grey) and the non-dominated front (red)."""
+    first, second = result.objectives
+    figure, (axes,) = panels(1, title=f'Pareto front: {first.name} against {second.name}')
+    samples = result.sample_objectives
+    if samples.size:
+        axes.plot(samples[:, 0], samples[:, 1], '.', color='0.6', label='balanced designs')
+    front = np.array([point.objectives for point in result.front])
+    axes.plot(front[:, 0], front[:, 1], 'o-', color='C3', label='Pareto front')
+    axes.set_xlabel(f'{first.name} ({first.unit})' if first.unit else first.name)
+    axes.set_ylabel(f'{second.name} ({second.unit})' if second.unit else second.name)
+    axes.legend(fontsize='small')
+    return save_png(figure, path)

@@ -1,0 +1,319 @@
+"""The numbers behind the design plots (issue 4, item 6): sweeps of joints, parameters, payload.
+
+``torque_sweep``
+    Gravity torque, the gravity-balancing spring torque and the internal counter-torque at every
+    joint along a path through the workspace (first paper Fig. 5): one joint over its range, the
+    others at zero (clipped into their ranges), or all joints together along the diagonal of the
+    workspace box (its lower corner to its upper corner, as the accumulated angles of Fig. 5).
+``parameter_sweep``
+    The efficiency index against one design parameter with balance kept (the stiffnesses and the
+    other dependents re-solved at every value, as ``optimise`` does), so against an attachment
+    ratio and, through balance, against the spring's stiffness (second paper Fig. 7).
+``payload_sweep``
+    The efficiency index against the payload, balanced again at every mass (Fig. 8): by moving
+    the attachments with the stiffness fixed (``retune``), or by re-solving the stiffnesses with
+    the attachments fixed (the second paper's eq. 27, which gives its Fig. 8 trend: the index
+    falls as the payload grows; re-tuning the attachments of Table 4's design makes it rise).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+from typing import Callable, Mapping, Sequence
+
+import numpy as np
+
+from spring_balance_ros.core.attachments import Spring
+from spring_balance_ros.core.balance import BalanceModel, Evaluation
+from spring_balance_ros.core.config import BalanceConfig
+from spring_balance_ros.core.errors import DesignError
+from spring_balance_ros.core.robot import Payload
+from spring_balance_ros.design.optimise import (
+    _Evaluator, _setup, default_dependents, DEFAULT_INDEX_STEP_DEG, Objective, spanned_joints)
+from spring_balance_ros.design.parameters import (
+    has_stiffness, link_length, Parameter, PLANAR_FIELDS, ParameterError)
+from spring_balance_ros.design.problem import DesignProblem
+from spring_balance_ros.design.retune import retune
+from spring_balance_ros.design.solve import solve_problem
+
+DEFAULT_SWEEP_POINTS = 181
+DIAGONAL = 'diagonal'
+PAYLOAD_ADJUST = ('attachments', 'stiffness')
+
+Progress = Callable[[int, int], None]
+
+
+@dataclass(frozen=True, eq=False)
+class TorqueSweep:
+    """Torques along a path through the workspace.
+
+    Attributes
+    ----------
+    path
+        The swept joint's name, or ``diagonal``.
+    abscissa, abscissa_label
+        What to plot against: the swept joint's angle (deg), or the fraction of the way along
+        the diagonal.
+    evaluation
+        The core's batch evaluation along the path (``gravity_torque``, ``balancing_torque``,
+        ``internal_torque``, ``counter_torque``, ...).
+    """
+
+    path: str
+    abscissa: np.ndarray
+    abscissa_label: str
+    evaluation: Evaluation
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        return self.evaluation.joint_names
+
+
+def torque_sweep(problem: DesignProblem, springs: Sequence[Spring] | None = None, *,
+                 joint: str | None = None, points: int = DEFAULT_SWEEP_POINTS) -> TorqueSweep:
+    """The torques of ``springs`` (default: the problem's) along a joint sweep.
+
+    Raises
+    ------
+    ParameterError
+        An unknown joint or fewer than 2 points.
+    """
+    if points < 2:
+        raise ParameterError(f'a sweep needs at least 2 points, got {points}')
+    model = problem.model(springs)
+    ranges = problem.ranges()
+    low, high = ranges[:, 0], ranges[:, 1]
+    fraction = np.linspace(0.0, 1.0, points)
+    if joint is None or joint == DIAGONAL:
+        positions = low + fraction[:, None] * (high - low)
+        return TorqueSweep(DIAGONAL, fraction, 'fraction of the way along the workspace '
+                           'diagonal (every joint from its lower to its upper limit)',
+                           model.evaluate_batch(positions))
+    names = model.joint_names
+    if joint not in names:
+        raise ParameterError(f'unknown joint {joint!r} to sweep (joints: {", ".join(names)}, '
+                             f'or {DIAGONAL})')
+    column = names.index(joint)
+    positions = np.tile(np.clip(0.0, low, high), (points, 1))
+    positions[:, column] = low[column] + fraction * (high[column] - low[column])
+    prismatic = model.robot.actuated_joints[column].kind == 'prismatic'
+    abscissa = positions[:, column] if prismatic else np.degrees(positions[:, column])
+    return TorqueSweep(joint, abscissa, f'{joint} ({"m" if prismatic else "deg"}; other joints '
+                       f'at 0, clipped to their ranges)', model.evaluate_batch(positions))
+
+
+def sweep_values(low: float, high: float, points: int) -> np.ndarray:
+    """``points`` values from ``low`` to ``high``; a zero lower bound is left out (a = 0 cannot
+    carry a zero-free-length spring's load)."""
+    if points < 2:
+        raise ParameterError(f'a sweep needs at least 2 points, got {points}')
+    if not (math.isfinite(low) and math.isfinite(high)) or not low < high:
+        raise ParameterError(f'a sweep needs finite bounds low < high, got [{low:g}, {high:g}]')
+    if low == 0.0:
+        return np.linspace(low, high, points + 1)[1:]
+    return np.linspace(low, high, points)
+
+
+def attachment_length(problem: DesignProblem, parameter: Parameter) -> float | None:
+    """The length r that makes an attachment distance a ratio (second paper: A = a / r).
+
+    ``r`` of the link the attachment is on (the ground: the 1 m reference length of the
+    pseudo-stiffnesses); None for fields that are not planar attachment distances.
+    """
+    if parameter.field not in ('a', 'b'):
+        return None
+    spring = next(item for item in problem.springs if item.name == parameter.spring)
+    side = PLANAR_FIELDS[parameter.field][0]
+    body, _ = problem.robot.link_body(getattr(spring, side).link)
+    return 1.0 if body == 0 else link_length(problem.robot, problem.options, body)
+
+
+@dataclass(frozen=True, eq=False)
+class ParameterSweep:
+    """The balanced design along one parameter.
+
+    Attributes
+    ----------
+    parameter, values
+        The swept parameter and its values.
+    attachment_ratio
+        ``values / r`` for an attachment distance (see ``attachment_length``), else None.
+    balanced
+        Whether balance could be kept at each value (the others are NaN where not).
+    efficiency_index, stiffness, peak_counter_torque
+        The efficiency index over the grid every ``index_step_deg``, the swept spring's
+        stiffness (NaN when its law has none) and Z per joint ``(K, n)``.
+    dependents
+        What was re-solved for balance at every value.
+    """
+
+    parameter: Parameter
+    values: np.ndarray
+    attachment_ratio: np.ndarray | None
+    balanced: np.ndarray
+    efficiency_index: np.ndarray
+    stiffness: np.ndarray
+    peak_counter_torque: np.ndarray
+    dependents: tuple[Parameter, ...]
+    index_step_deg: float
+
+    def as_dict(self) -> dict[str, object]:
+        return {'parameter': self.parameter.key, 'values': self.values.tolist(),
+                'attachment_ratio': (None if self.attachment_ratio is None
+                                     else self.attachment_ratio.tolist()),
+                'balanced': self.balanced.tolist(),
+                'efficiency_index': self.efficiency_index.tolist(),
+                'stiffness': self.stiffness.tolist(),
+                'dependents': [item.key for item in self.dependents],
+                'index_step_deg': self.index_step_deg}
+
+
+def parameter_sweep(
+    source: BalanceConfig | BalanceModel | DesignProblem,
+    parameter: str,
+    values: Sequence[float],
+    *,
+    solve: str | Sequence[str] | None = None,
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    workspace_deg: Mapping[str, tuple[float, float]] | None = None,
+    index_step_deg: float = DEFAULT_INDEX_STEP_DEG,
+    method: str = 'auto',
+    progress: Progress | None = None,
+) -> ParameterSweep:
+    """The efficiency index at each value of ``parameter``, balance kept by re-solving ``solve``.
+
+    ``solve`` and ``bounds`` are as in ``optimise`` (default dependents: every stiffness and the
+    ``b`` of every multi-articulated planar ZFL spring); the swept parameter's bounds are the
+    range of ``values``.
+    """
+    values = np.asarray(values, dtype=float)
+    if values.size == 0 or not np.all(np.isfinite(values)):
+        raise ParameterError('a parameter sweep needs finite values')
+    overrides = dict(bounds or {})
+    overrides[parameter] = (float(values.min()), float(values.max()))
+    setup = _setup(source, vary=parameter, solve=solve, bounds=overrides,
+                   workspace_deg=workspace_deg)
+    (swept,) = setup.vary
+    evaluator = _Evaluator(setup.problem, setup.vary, setup.dependents, setup.vary_bounds,
+                           setup.dependent_bounds, index_step_deg=index_step_deg, method=method)
+    low, high = setup.vary_bounds[0]
+    width = high - low if high > low else 1.0
+    count = values.size
+    balanced = np.zeros(count, dtype=bool)
+    index = np.full(count, np.nan)
+    stiffness = np.full(count, np.nan)
+    peak = np.full((count, len(setup.problem.robot.joint_names)), np.nan)
+    efficiency_goal = Objective('efficiency_index', 'efficiency_index')
+    for row, value in enumerate(values):
+        candidate = evaluator.candidate(np.array([(value - low) / width]))
+        if candidate.balanced and candidate.model is not None:
+            balanced[row] = True
+            index[row] = evaluator.objective(candidate, efficiency_goal)
+            peak[row] = candidate.model.peak_counter_torque
+            spring = next(item for item in candidate.springs if item.name == swept.spring)
+            if has_stiffness(spring):
+                stiffness[row] = spring.law.stiffness
+        if progress is not None:
+            progress(row + 1, count)
+    length = attachment_length(setup.problem, swept)
+    return ParameterSweep(swept, values, None if length is None else values / length, balanced,
+                          index, stiffness, peak, setup.dependents, index_step_deg)
+
+
+@dataclass(frozen=True, eq=False)
+class PayloadSweep:
+    """The re-tuned design against the payload mass.
+
+    Attributes
+    ----------
+    link, link_mass, com
+        Where the payload is and the mass of that link's own inertia (the unit of Fig. 8).
+    adjust
+        What was re-solved for each mass (``attachments`` or ``stiffness``).
+    masses, feasible
+        Payload masses and whether each could be balanced.
+    efficiency_index, max_abs_residual
+        Index over the grid every ``index_step_deg`` and the largest residual after re-tuning
+        (NaN where infeasible).
+    """
+
+    link: str
+    link_mass: float
+    com: tuple[float, float, float]
+    adjust: str
+    masses: np.ndarray
+    feasible: np.ndarray
+    efficiency_index: np.ndarray
+    max_abs_residual: np.ndarray
+    index_step_deg: float
+
+    def as_dict(self) -> dict[str, object]:
+        return {'link': self.link, 'link_mass': self.link_mass, 'com': list(self.com),
+                'adjust': self.adjust,
+                'masses': self.masses.tolist(), 'feasible': self.feasible.tolist(),
+                'efficiency_index': self.efficiency_index.tolist(),
+                'max_abs_residual': self.max_abs_residual.tolist(),
+                'index_step_deg': self.index_step_deg}
+
+
+def link_mass(problem: DesignProblem, link: str) -> float:
+    """Mass of the URDF inertia of the body moving ``link`` (no payload)."""
+    body, _ = problem.robot.link_body(link)
+    return float(problem.robot.base_model.inertias[body].mass)
+
+
+def payload_sweep(
+    source: BalanceConfig | BalanceModel | DesignProblem,
+    masses: Sequence[float],
+    *,
+    link: str,
+    com: Sequence[float],
+    adjust: str = 'attachments',
+    bounds: Mapping[str, tuple[float, float]] | None = None,
+    tolerance: float | None = None,
+    step_deg: float | None = None,
+    index_step_deg: float = DEFAULT_INDEX_STEP_DEG,
+    progress: Progress | None = None,
+) -> PayloadSweep:
+    """Re-balance for each payload mass and evaluate the efficiency index.
+
+    ``adjust`` says what moves: ``attachments`` re-tunes the ``adjustable`` fields with the
+    stiffness fixed (what ``spring_balance retune`` does); ``stiffness`` re-solves the optimiser's
+    dependents (every stiffness and the ``b`` of the multi-articulated springs) with the other
+    attachments fixed, the second paper's eq. 27 constraints. Each mass starts from the springs of
+    ``source``, not from the previous mass. ``step_deg`` is the balance check grid (as ``retune``).
+    """
+    if adjust not in PAYLOAD_ADJUST:
+        raise ParameterError(f'adjust must be one of {", ".join(PAYLOAD_ADJUST)}, got {adjust!r}')
+    problem = DesignProblem.from_source(source)
+    redesigned = default_dependents(problem.springs, spanned_joints(problem), ())
+    masses = np.asarray(masses, dtype=float)
+    centre = tuple(float(value) for value in com)
+    feasible = np.zeros(masses.size, dtype=bool)
+    index = np.full(masses.size, np.nan)
+    residual = np.full(masses.size, np.nan)
+    for row, mass in enumerate(masses):
+        payload = Payload(link, float(mass), centre)  # type: ignore[arg-type]
+        loaded = problem.with_payload(payload)
+        springs: tuple[Spring, ...] | None = None
+        if adjust == 'attachments':
+            try:
+                springs = retune(problem, payload, bounds=bounds, tolerance=tolerance,
+                                 step_deg=step_deg, starts=2).springs
+            except DesignError as err:
+                if err.best is None:  # nothing adjustable: no mass can be re-tuned
+                    raise
+        else:
+            solved = solve_problem(loaded, redesigned, bounds=bounds, tolerance=tolerance,
+                                   step_deg=step_deg, starts=2, raise_on_failure=False)
+            springs = solved.springs if solved.feasible else None
+        if springs is not None:
+            check = loaded.check(springs, step_deg=step_deg)
+            feasible[row] = True
+            residual[row] = check.worst
+            index[row] = loaded.efficiency_index(springs, step_deg=index_step_deg)
+        if progress is not None:
+            progress(row + 1, masses.size)
+    return PayloadSweep(link, link_mass(problem, link), centre,  # type: ignore[arg-type]
+                        adjust, masses, feasible, index, residual, index_step_deg)

@@ -7,11 +7,12 @@ output topics into a new MCAP bag (:func:`spring_balance_ros.bag.analysis.analys
 an output: everything ``spring_balance bag --out`` does but the JSON). The plain loop is what
 one would write with rosbags alone: ``Reader.messages`` -> ``deserialize_cdr`` -> map names ->
 ``model.evaluate`` -> build the six messages -> ``serialize_cdr`` -> ``Writer.write``, over the
-first ``--baseline-messages`` (its rate is per message and steady; the whole million would take
-about ten minutes). Printed: messages per second of both and their ratio, where the bag tool's
-time goes and the evaluation's share of it, and the tool's resident memory during the run
-(flat: it does not grow with the bag). Targets (issue 5): ratio at least 5, evaluation under a
-fifth of the total.
+first ``--baseline-messages`` (its rate is per message and steady; ``0`` runs the whole
+million, about two and a half minutes here). Printed: messages per second of both and their
+ratio, where the bag tool's time goes and the evaluation's share of it, and the tool's resident
+memory during the run (flat: it does not grow with the bag). Targets (issue 5): ratio at least
+5, evaluation under a fifth of the total. Both runs share the machine with whatever else runs:
+the numbers are noisy, repeat a run before trusting a difference.
 
 Usage::
 
@@ -147,7 +148,7 @@ def main() -> None:
     print(f'plain loop: {plain_rate:10.0f} messages/s  ({count} in {plain_s:.1f} s; '
           f'model.evaluate {100 * plain_eval_s / plain_s:.0f} % of it)')
     print(f'ratio:      {tool_rate / plain_rate:10.1f} x   (target >= 5)')
-    print(f'evaluation: {100 * share:10.1f} % of the bag tool\'s time (target < 20 %)')
+    print(f'evaluation: {100 * share:10.1f} % of the bag tool time (target < 20 %)')
     parts = ', '.join(f'{name} {100 * seconds / tool_s:.0f} %'
                       for name, seconds in timings.items())
     print(f'bag tool time: {parts}')

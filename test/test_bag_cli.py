@@ -23,15 +23,6 @@ ENERGY_KEYS = {'without_springs', 'with_springs', 'saved_fraction',
                'without_springs_per_joint', 'with_springs_per_joint', 'velocity_source'}
 
 
-MODULES = (*main.SUBCOMMAND_MODULES, 'spring_balance_ros.cli.bag',
-           'spring_balance_ros.cli.simulate')
-
-
-@pytest.fixture(autouse=True)
-def subcommands(monkeypatch):
-    monkeypatch.setattr(main, 'SUBCOMMAND_MODULES', MODULES)
-
-
 def run_json(capsys, *argv: str) -> dict:
     assert main.main([*argv, '--json']) == 0, capsys.readouterr().err
     return json.loads(capsys.readouterr().out)
@@ -41,12 +32,10 @@ def run_json(capsys, *argv: str) -> dict:
 def recordings(tmp_path_factory):
     """Two simulated recordings, one per storage (8 s at 50 Hz and 6 s at 40 Hz)."""
     folder = tmp_path_factory.mktemp('recordings')
-    with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(main, 'SUBCOMMAND_MODULES', MODULES)
-        for name, storage, duration, rate in (('arm_a', 'mcap', '8', '50'),
-                                              ('arm_b', 'sqlite3', '6', '40')):
-            assert main.main(['simulate', '--out', str(folder / name), '--storage', storage,
-                              '--duration', duration, '--rate', rate]) == 0
+    for name, storage, duration, rate in (('arm_a', 'mcap', '8', '50'),
+                                          ('arm_b', 'sqlite3', '6', '40')):
+        assert main.main(['simulate', '--out', str(folder / name), '--storage', storage,
+                          '--duration', duration, '--rate', rate]) == 0
     return folder
 
 

@@ -7,10 +7,14 @@ serialises, deserialised by rclpy: equal messages. (Bytes are not compared with
 ``rclpy.serialization.serialize_message``: rmw_fastrtps leaves its padding uninitialised and
 appends its size estimate's slack, so its bytes differ from run to run; the canonical CDR the
 bag tool writes deserialises to the very same message.) Then the bag tool's output for a
-recording is compared with the node's path applied to each recorded message.
+recording is compared with the node's path applied to each recorded message, and finally with
+what the running node itself publishes when the recording is replayed into it on a private
+in-process graph (localhost discovery, ``ROS_DOMAIN_ID`` or 62).
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
@@ -29,6 +33,8 @@ merger_module = pytest.importorskip('spring_balance_ros.node.joint_state_merger'
 builtin_interfaces = pytest.importorskip('builtin_interfaces.msg')
 std_msgs = pytest.importorskip('std_msgs.msg')
 sensor_msgs = pytest.importorskip('sensor_msgs.msg')
+node_graph = pytest.importorskip('spring_balance_ros.node.graph')
+node_node = pytest.importorskip('spring_balance_ros.node.node')
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -79,13 +85,11 @@ def test_evaluation_messages_are_the_nodes_messages(default_model, frame_id):
                                            msgtype) == data[0]
 
 
-def test_a_recording_gives_what_the_node_publishes(tmp_path, default_model):
-    """Partial messages from two drivers, bad ones in between: the node's merger decides."""
-    model = default_model
-    joints = model.joint_names
+def drivers_recording(joints, count: int = 60):
+    """Partial messages from two drivers and bad ones in between; raw CDR, log times, inputs."""
     rng = np.random.default_rng(11)
     raw, log, feed = [], [], []
-    for k in range(60):
+    for k in range(count):
         stamp = 1_700_000_000 * 10**9 + k * 10_000_000
         kind = k % 4
         if kind == 0:  # the arm driver: the first two joints
@@ -96,26 +100,40 @@ def test_a_recording_gives_what_the_node_publishes(tmp_path, default_model):
             names, values = joints, rng.uniform(-1, 1, 3)
         else:  # a NaN on a model joint: dropped whole
             names, values = joints, np.array([0.1, np.nan, 0.2])
-        raw.append(encode_joint_states(stamp // 10**9, stamp % 10**9, 'base', names,
+        frame_id = f'base{k % 3}'
+        raw.append(encode_joint_states(stamp // 10**9, stamp % 10**9, frame_id, names,
                                        np.zeros((1, 0)), position=values[None])[0])
         log.append(stamp + 1000)
-        feed.append((stamp, names, values))
+        feed.append((stamp, frame_id, names, values))
+    return raw, log, feed
+
+
+def read_outputs(path) -> dict[str, list[tuple[int, bytes]]]:
+    got: dict[str, list[tuple[int, bytes]]] = {}
+    with AnyReader([path], default_typestore=TYPESTORE) as reader:
+        for connection, timestamp, data in reader.messages():
+            got.setdefault(connection.topic, []).append((timestamp, data))
+    return got
+
+
+def test_a_recording_gives_what_the_node_publishes(tmp_path, default_model):
+    """Partial messages from two drivers, bad ones in between: the node's merger decides."""
+    model = default_model
+    joints = model.joint_names
+    raw, log, feed = drivers_recording(joints)
     write_raw_bag(tmp_path / 'in', '/joint_states', 'sensor_msgs/msg/JointState', log, raw)
     analyse_input(tmp_path / 'in', model, output=tmp_path / 'out')
 
     merger = merger_module.JointStateMerger(joints)
     expected = []
-    for stamp, names, values in feed:  # the node's callback, minus rclpy
+    for stamp, frame_id, names, values in feed:  # the node's callback, minus rclpy
         if merger.merge(list(names), values) is None and merger.complete:
             header = std_msgs.Header(stamp=builtin_interfaces.Time(
-                sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id='base')
+                sec=stamp // 10**9, nanosec=stamp % 10**9), frame_id=frame_id)
             expected.append((stamp + 1000, node_outputs(model, header, merger.positions)))
 
     assert len(expected) > 20
-    got: dict[str, list[tuple[int, bytes]]] = {}
-    with AnyReader([tmp_path / 'out'], default_typestore=TYPESTORE) as reader:
-        for connection, timestamp, data in reader.messages():
-            got.setdefault(connection.topic, []).append((timestamp, data))
+    got = read_outputs(tmp_path / 'out')
     for field in (*JOINT_STATE_FIELDS, SYSTEM_EFFICIENCY):
         topic = got[output_topic_name(field)]
         assert [t for t, _ in topic] == [t for t, _ in expected]
@@ -127,3 +145,60 @@ def test_a_recording_gives_what_the_node_publishes(tmp_path, default_model):
                 assert a.header == b.header and list(a.name) == list(b.name)
                 assert len(a.position) == len(a.velocity) == 0
                 np.testing.assert_allclose(a.effort, b.effort, rtol=0, atol=1e-9)
+
+
+def test_the_running_node_publishes_what_the_bag_tool_writes(tmp_path, default_model):
+    """Replay a recording into the live node (rclpy, its own callback) and compare outputs.
+
+    Each message is published as rclpy deserialises it from the input bag (a malformed one is
+    what rmw would never deliver, so it is not sent); after a message the bag tool evaluated,
+    the test waits for the node's outputs of it, so none of the node's history is outrun.
+    """
+    joints = default_model.joint_names
+    raw, log, _ = drivers_recording(joints, 40)
+    raw.insert(7, raw[6][:-3])  # truncated: skipped by the bag tool, never seen by the node
+    log.insert(7, log[6] + 500)
+    write_raw_bag(tmp_path / 'in', '/joint_states', 'sensor_msgs/msg/JointState', log, raw)
+    summary = analyse_input(tmp_path / 'in', default_model, output=tmp_path / 'out').summary
+    assert summary.skipped['malformed_cdr'] == 1 and summary.evaluated > 10
+    written = read_outputs(tmp_path / 'out')
+    written_times = np.array([t for t, _ in written[output_topic_name('residual_torque')]])
+
+    domain = int(os.environ.get('ROS_DOMAIN_ID', '62'))
+    with node_graph.LocalGraph(domain, force_localhost=True) as graph:
+        node = graph.add(node_node.SpringBalanceNode(context=graph.context))
+        assert node.model is not None and node.model.joint_names == joints
+        fields = (*JOINT_STATE_FIELDS, SYSTEM_EFFICIENCY)
+        echoes = {field: graph.echo(std_msgs.Float64 if field == SYSTEM_EFFICIENCY
+                                    else sensor_msgs.JointState, output_topic_name(field))
+                  for field in fields}
+        publisher = graph.helper.create_publisher(sensor_msgs.JointState, '/joint_states', 10)
+        assert graph.spin_until(lambda: publisher.get_subscription_count() > 0
+                                and all(graph.helper.count_publishers(output_topic_name(f))
+                                        for f in fields))
+        graph.spin_for(0.2)  # let the output subscriptions match
+        for data, stamp in zip(raw, log, strict=True):
+            try:
+                message = rclpy_serialization.deserialize_message(data, sensor_msgs.JointState)
+            except Exception:  # noqa: BLE001 - rmw would not deliver it
+                continue
+            publisher.publish(message)
+            due = int((written_times <= stamp).sum())
+            if due and len(echoes['residual_torque'].messages) < due:
+                assert graph.spin_until(lambda due=due: all(
+                    len(echo.messages) >= due for echo in echoes.values()), timeout_s=5.0)
+            else:
+                graph.spin_for(0.02)
+        graph.spin_for(0.3)
+        published = {field: list(echo.messages) for field, echo in echoes.items()}
+
+    for field in fields:
+        ours = [as_rclpy(field, data) for _, data in written[output_topic_name(field)]]
+        assert len(published[field]) == len(ours) == summary.evaluated
+        for theirs, mine in zip(published[field], ours, strict=True):
+            if field == SYSTEM_EFFICIENCY:
+                assert mine.data == pytest.approx(theirs.data, abs=1e-9)
+            else:
+                assert mine.header == theirs.header and list(mine.name) == list(theirs.name)
+                assert len(theirs.position) == len(theirs.velocity) == 0
+                np.testing.assert_allclose(mine.effort, theirs.effort, rtol=0, atol=1e-9)

@@ -21,11 +21,10 @@ from typing import Final
 
 import numpy as np
 import numpy.typing as npt
-from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.typesys import get_typestore, Stores
 
 from spring_balance_ros.bag.cdr import encode_joint_states
-from spring_balance_ros.bag.writer import BAG_VERSION, OutputError
+from spring_balance_ros.bag.writer import open_writer, write_messages
 from spring_balance_ros.core.balance import BalanceModel
 from spring_balance_ros.core.errors import SpringBalanceError
 
@@ -46,7 +45,7 @@ BASE_FREQUENCY_HZ: Final = 0.05
 RANGE_USE: Final = 0.95
 LOG_LATENCY_NS: Final = 200_000
 _CHUNK: Final = 32768
-_STORAGES: Final = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+_STORAGES: Final = ('mcap', 'sqlite3')
 
 
 class SimulationError(SpringBalanceError):
@@ -171,13 +170,7 @@ def simulate_recording(
                               f'got {bounds.shape}')
     count = int(np.floor(duration_s * rate_hz + 1e-9)) + 1
     path = Path(path)
-    if path.exists():
-        raise OutputError(f'{path}: exists already; not overwriting a bag')
-    try:
-        writer = Writer(path, version=BAG_VERSION, storage_plugin=_STORAGES[storage])
-        writer.open()
-    except (WriterError, OSError) as err:
-        raise OutputError(f'{path}: cannot create the bag: {err}') from None
+    writer = open_writer(path, storage)
     try:
         connection = writer.add_connection(topic, 'sensor_msgs/msg/JointState',
                                            typestore=get_typestore(Stores.ROS2_JAZZY))
@@ -188,9 +181,7 @@ def simulate_recording(
             data = encode_joint_states(stamps // 1_000_000_000, stamps % 1_000_000_000,
                                        frame_id, model.joint_names, effort, position=q,
                                        velocity=v)
-            write = writer.write
-            for stamp, raw in zip((stamps + LOG_LATENCY_NS).tolist(), data, strict=True):
-                write(connection, stamp, raw)
+            write_messages(writer, [connection], stamps + LOG_LATENCY_NS, [data])
             done += stamps.shape[0]
             if progress is not None:
                 progress(done, count)

@@ -4,30 +4,47 @@
 the node's topics under ``/spring_balance/``: for each evaluated input message, one message per
 output topic with the input's log time and header. :class:`CsvWriter` streams one row per
 evaluated message. :func:`write_raw_bag` writes already serialised messages of one topic (the
-simulator and the tests use it).
+tests use it); :func:`open_writer` and :func:`write_messages` are the pieces all of them (and the
+simulator) share.
+
+rosbags' ``Writer.write`` costs about 4 us per message (a ``BytesIO`` per record), which made
+writing six output messages per input the largest part of a bag analysis. For rosbags' MCAP
+storage, :func:`write_messages` appends a whole batch of message records to the open chunk at
+once -- the same records, chunk boundaries, message indexes and counts as one ``write`` call per
+message, byte for byte (a test compares the two files), and it writes each chunk's message
+index with numpy rather than a ``write_uint64`` call per message. It subclasses rosbags'
+``McapWriter`` and uses its attributes (rosbags 0.11); sqlite3 and compressed bags take
+``write`` per message.
 """
 
 from __future__ import annotations
 
+from collections import defaultdict
 from collections.abc import Mapping, Sequence
+from io import BytesIO
 from pathlib import Path
+import struct
 from types import TracebackType
-from typing import Final, TextIO
+from typing import Any, Final, TextIO
 
 import numpy as np
 import numpy.typing as npt
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+from rosbags.rosbag2.enums import CompressionMode
+from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk
 from rosbags.typesys import get_typestore, Stores
 
-from spring_balance_ros.bag.topics import OUTPUT_NAMESPACE, OUTPUT_TOPICS, output_topic_name
+from spring_balance_ros.bag.topics import OUTPUT_NAMESPACE, output_topic_name, OUTPUT_TOPICS
 from spring_balance_ros.core.balance import Evaluation
-from spring_balance_ros.core.errors import SpringBalanceError
+from spring_balance_ros.core.errors import OutputError
 
 __all__ = [
     'CSV_FIELDS',
     'CsvWriter',
     'OutputBag',
     'OutputError',
+    'open_writer',
+    'write_messages',
     'write_raw_bag',
 ]
 
@@ -40,19 +57,199 @@ _EVALUATION_FIELD: Final = {'position': 'positions'}
 _STORAGES: Final = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
 
-class OutputError(SpringBalanceError):
-    """An output cannot be created (it exists already, or the folder is not writable)."""
+def open_writer(path: str | Path, storage: str = 'mcap') -> Writer:
+    """Create a new rosbag2 directory (Jazzy's metadata version) and return its open writer.
 
+    Parameters
+    ----------
+    path : str or Path
+        The bag directory to create (it must not exist).
+    storage : {'mcap', 'sqlite3'}
+        The storage plugin.
 
-def _open_writer(path: Path, storage: str) -> Writer:
+    Raises
+    ------
+    OutputError
+        When the storage is unknown, ``path`` exists, or the bag cannot be created.
+    """
+    if storage not in _STORAGES:
+        raise OutputError(f'unknown storage {storage!r} (mcap or sqlite3)')
+    path = Path(path)
     if path.exists():
         raise OutputError(f'{path}: exists already; not overwriting a bag')
     try:
-        writer = Writer(path, version=BAG_VERSION, storage_plugin=_STORAGES[storage])
+        writer = _BatchWriter(path, version=BAG_VERSION, storage_plugin=_STORAGES[storage])
         writer.open()
     except (WriterError, OSError) as err:
         raise OutputError(f'{path}: cannot create the bag: {err}') from None
     return writer
+
+
+#: An MCAP message record's opcode, length and fixed fields, as rosbags writes them.
+_MESSAGE_RECORD: Final = np.dtype([('opcode', 'u1'), ('length', '<u8'), ('channel', '<u2'),
+                                   ('sequence', '<u4'), ('log_time', '<u8'),
+                                   ('publish_time', '<u8')])
+_MCAP_MESSAGE, _MCAP_CHUNK, _MCAP_MESSAGE_INDEX = 0x05, 0x06, 0x07
+#: rosbags closes a chunk once it holds more than this many bytes.
+_MCAP_CHUNK_BYTES: Final = 2**20
+_U16_U32: Final = struct.Struct('<HI')
+_U64: Final = struct.Struct('<Q')
+
+
+class _BatchMcapStorage(McapWriter):  # type: ignore[misc]
+    """rosbags' MCAP storage, plus :meth:`write_batch` and a vectorised ``close_chunk``.
+
+    Both produce the bytes rosbags' own per-message ``write`` and ``close_chunk`` do. A chunk's
+    message index (``chunk.msgs``) holds rosbags' ``(log_time, offset)`` tuples for messages
+    written one by one and ``(k, 2)`` uint64 arrays for batches.
+    """
+
+    def write_batch(self, channel: npt.NDArray[np.int64], stamp: npt.NDArray[np.int64],
+                    data: list[Any]) -> None:
+        """Append message records (channel ids, log times, data), closing chunks as rosbags."""
+        total = len(data)
+        size = np.fromiter(map(len, data), dtype=np.int64, count=total) + _MESSAGE_RECORD.itemsize
+        heads = np.zeros(total, dtype=_MESSAGE_RECORD)
+        heads['opcode'] = _MCAP_MESSAGE
+        heads['length'] = size - 9
+        heads['channel'] = channel
+        heads['log_time'] = stamp
+        heads['publish_time'] = stamp
+        head_bytes = memoryview(heads.tobytes())
+        record = _MESSAGE_RECORD.itemsize
+        end = np.cumsum(size)  # of each record, from the start of the batch
+        start = 0
+        while start < total:
+            chunk = self.chunk
+            position = chunk.bio.tell()
+            before = int(end[start - 1]) if start else 0
+            # the first record that takes the chunk past the limit is its last one
+            over = int(np.searchsorted(end, _MCAP_CHUNK_BYTES - position + before, side='right'))
+            stop = min(over + 1, total)
+            offset = position - before + end[start:stop] - size[start:stop]
+            parts: list[Any] = [b''] * (2 * (stop - start))
+            parts[0::2] = [head_bytes[k * record:(k + 1) * record] for k in range(start, stop)]
+            parts[1::2] = data[start:stop]
+            chunk.bio.write(b''.join(parts))
+            segment_stamp = stamp[start:stop]
+            segment_channel = channel[start:stop]
+            first, last = int(segment_stamp.min()), int(segment_stamp.max())
+            chunk.message_start_time = min(chunk.message_start_time, first)
+            chunk.message_end_time = max(chunk.message_end_time, last)
+            self.message_start_time = min(self.message_start_time, first)
+            self.message_end_time = max(self.message_end_time, last)
+            # in order of first appearance: the order of the chunk's message index records
+            for cid in dict.fromkeys(segment_channel.tolist()):
+                mine = segment_channel == cid
+                chunk.msgs[cid].append(np.column_stack([segment_stamp[mine], offset[mine]])
+                                       .astype('<u8'))
+                self.channel_stats[cid] += int(mine.sum())
+            if stop - 1 == over:
+                self.close_chunk()
+            start = stop
+
+    def close_chunk(self) -> None:
+        """Write the pending chunk, its message indexes, and keep its chunk index record."""
+        chunk = self.chunk
+        body = chunk.bio.getvalue()
+        compressed = self.compressor(body)
+        name = self.compression.encode()
+        fields = (struct.pack('<QQQI', chunk.message_start_time, chunk.message_end_time,
+                              len(body), 0)
+                  + struct.pack('<I', len(name)) + name + _U64.pack(len(compressed)))
+        chunk_start = self.bio.tell()
+        self.bio.write(bytes([_MCAP_CHUNK]) + _U64.pack(len(fields) + len(compressed)) + fields)
+        self.bio.write(compressed)
+        chunk_end = self.bio.tell()
+        offsets = []
+        for cid, entries in chunk.msgs.items():
+            pairs = _index_pairs(entries)
+            offsets.append((cid, self.bio.tell()))
+            index = _U16_U32.pack(cid, pairs.nbytes) + pairs.tobytes()
+            self.bio.write(bytes([_MCAP_MESSAGE_INDEX]) + _U64.pack(len(index)) + index)
+        entry = BytesIO()
+        entry.write(struct.pack('<QQQQI', chunk.message_start_time, chunk.message_end_time,
+                                chunk_start, chunk_end - chunk_start, len(offsets) * 10))
+        for cid, where in offsets:
+            entry.write(struct.pack('<HQ', cid, where))
+        entry.write(_U64.pack(self.bio.tell() - chunk_end))
+        entry.write(struct.pack('<I', len(name)) + name)
+        entry.write(struct.pack('<QQ', len(compressed), len(body)))
+        self.chunks.append(entry)
+        self.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
+
+
+def _index_pairs(entries: list[Any]) -> npt.NDArray[np.uint64]:
+    """Return a chunk's ``(log_time, offset)`` entries of one channel as a ``(k, 2)`` array."""
+    parts: list[npt.NDArray[np.uint64]] = []
+    single: list[tuple[int, int]] = []
+    for entry in entries:
+        if isinstance(entry, np.ndarray):
+            if single:
+                parts.append(np.array(single, dtype='<u8').reshape(-1, 2))
+                single = []
+            parts.append(entry)
+        else:
+            single.append(entry)
+    if single:
+        parts.append(np.array(single, dtype='<u8').reshape(-1, 2))
+    return np.concatenate(parts) if parts else np.empty((0, 2), dtype='<u8')
+
+
+class _BatchWriter(Writer):
+    """rosbags' ``Writer`` with :class:`_BatchMcapStorage` for MCAP."""
+
+    STORAGE_PLUGINS = {**Writer.STORAGE_PLUGINS, StoragePlugin.MCAP: _BatchMcapStorage}
+
+
+def write_messages(writer: Writer, connections: Sequence[Any], log_time: npt.ArrayLike,
+                   columns: Sequence[Sequence[bytes]]) -> None:
+    """Write, for each log time, one message per connection (time order, connections in turn).
+
+    The same as ``writer.write(connections[c], log_time[k], columns[c][k])`` for every k and
+    then every c, and a batch at a time for an uncompressed MCAP bag of :func:`open_writer`.
+
+    Parameters
+    ----------
+    writer : rosbags.rosbag2.Writer
+        An open writer (:func:`open_writer`).
+    connections : sequence of Connection
+        Its connections, C of them.
+    log_time : array_like of int, shape (N,)
+        Log times in nanoseconds (not negative).
+    columns : sequence of C sequences of N bytes
+        The serialised messages of each connection.
+    """
+    times = np.asarray(log_time, dtype=np.int64).reshape(-1)
+    count = times.shape[0]
+    if len(columns) != len(connections) or any(len(column) != count for column in columns):
+        raise ValueError(f'{len(columns)} columns of messages for {len(connections)} '
+                         f'connections and {count} log times')
+    if count == 0:
+        return
+    storage = writer.storage
+    if (not isinstance(storage, _BatchMcapStorage) or storage.compression != ''
+            or writer.compression_mode != CompressionMode.NONE or times.min() < 0):
+        write = writer.write
+        pairs = tuple(zip(connections, columns, strict=True))
+        for k, stamp in enumerate(times.tolist()):
+            for connection, column in pairs:
+                write(connection, stamp, column[k])
+        return
+    for connection in connections:
+        if connection not in writer.connections:
+            raise WriterError(f'Tried to write to unknown connection {connection!r}.')
+    width = len(connections)
+    data: list[Any] = [b''] * (count * width)
+    for c, column in enumerate(columns):
+        data[c::width] = column
+    ids = [connection.id for connection in connections]
+    storage.write_batch(np.tile(np.array(ids, dtype=np.int64), count),
+                        np.repeat(times, width), data)
+    for cid in ids:
+        writer.counts[cid] += count
+    writer.min_timestamp = min(writer.min_timestamp, int(times.min()))
+    writer.max_timestamp = max(writer.max_timestamp, int(times.max()))
 
 
 class OutputBag:
@@ -74,7 +271,7 @@ class OutputBag:
     def __init__(self, path: str | Path, *, namespace: str = OUTPUT_NAMESPACE) -> None:
         self.path = Path(path)
         typestore = get_typestore(Stores.ROS2_JAZZY)
-        self._writer = _open_writer(self.path, 'mcap')
+        self._writer = open_writer(self.path, 'mcap')
         self.fields = tuple(topic.field for topic in OUTPUT_TOPICS)
         self.topics = tuple(output_topic_name(field, namespace=namespace)
                             for field in self.fields)
@@ -93,14 +290,11 @@ class OutputBag:
         messages : mapping of field to sequence of N bytes
             What :func:`spring_balance_ros.bag.topics.evaluation_messages` returns.
         """
-        times = np.asarray(log_time, dtype=np.int64).tolist()
-        columns = [messages[field] for field in self.fields]
-        write = self._writer.write
-        pairs = tuple(zip(self._connections, columns, strict=True))
-        for k, stamp in enumerate(times):  # time order, the topics of one input together
-            for connection, column in pairs:
-                write(connection, stamp, column[k])
-        self.count += len(times)
+        times = np.asarray(log_time, dtype=np.int64)
+        # time order, the topics of one input message together
+        write_messages(self._writer, self._connections, times,
+                       [messages[field] for field in self.fields])
+        self.count += times.shape[0]
 
     def close(self) -> None:
         """Finish the bag (index, footer and metadata.yaml)."""
@@ -145,16 +339,12 @@ def write_raw_bag(
     Path
         ``path``.
     """
-    if storage not in _STORAGES:
-        raise OutputError(f'unknown storage {storage!r} (mcap or sqlite3)')
     path = Path(path)
-    writer = _open_writer(path, storage)
+    writer = open_writer(path, storage)
     try:
         connection = writer.add_connection(topic, msgtype,
                                            typestore=get_typestore(Stores.ROS2_JAZZY))
-        write = writer.write
-        for stamp, raw in zip(np.asarray(log_time, dtype=np.int64).tolist(), data, strict=True):
-            write(connection, stamp, raw)
+        write_messages(writer, [connection], log_time, [data])
     finally:
         writer.close()
     return path
@@ -208,5 +398,5 @@ class CsvWriter:
                                  + [evaluation.system_efficiency])
         text_int = [','.join(map(str, row)) for row in integers.tolist()]
         text_float = [','.join(map(repr, row)) for row in floats.tolist()]
-        self.stream.write(''.join(f'{a},{b}\n' for a, b in zip(text_int, text_float,
-                                                                 strict=True)))
+        rows = zip(text_int, text_float, strict=True)
+        self.stream.write(''.join(f'{a},{b}\n' for a, b in rows))

@@ -1,0 +1,103 @@
+"""Batched writes into rosbags' MCAP storage: the same file as one ``Writer.write`` per message."""
+
+from __future__ import annotations
+
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import get_typestore, Stores
+
+from spring_balance_ros.bag.cdr import encode_float64, encode_joint_states
+from spring_balance_ros.bag.writer import open_writer, OutputError, write_messages
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+FLOAT64 = 'std_msgs/msg/Float64'
+TOPICS = (('/a', JOINT_STATE), ('/b', FLOAT64), ('/c', JOINT_STATE))
+
+
+def columns(count: int, seed: int) -> tuple[np.ndarray, list[list[bytes]]]:
+    """Log times and messages of varying size for the three topics of :data:`TOPICS`."""
+    rng = np.random.default_rng(seed)
+    log = 1_700_000_000 * 10**9 + np.cumsum(rng.integers(1, 10**7, count))
+    frames = [f'frame_{"x" * int(k)}' for k in rng.integers(0, 40, count)]
+    values = rng.normal(size=(count, 7))
+    first = encode_joint_states(log // 10**9, log % 10**9, frames,
+                                [f'joint{k}' for k in range(7)], values)
+    second = encode_float64(values[:, 0])
+    third = encode_joint_states(log // 10**9, log % 10**9, 'base', ('j',), values[:, :1],
+                                position=values[:, 1:2])
+    return log, [first, second, third]
+
+
+@contextmanager
+def topics_bag(writer):
+    """Yield the connections of :data:`TOPICS` on an open writer; close it at the end."""
+    try:
+        yield [writer.add_connection(topic, msgtype, typestore=TYPESTORE)
+               for topic, msgtype in TOPICS]
+    finally:
+        writer.close()
+
+
+def write_bag(path: Path, batches, *, mode: str) -> Path:
+    """Write with rosbags' own writer ('single'), batches, or batches and single messages."""
+    writer = (open_writer(path, 'mcap') if mode != 'single'
+              else Writer(path, version=9, storage_plugin=StoragePlugin.MCAP))
+    if mode == 'single':
+        writer.open()
+    with topics_bag(writer) as connections:
+        for number, (log, data) in enumerate(batches):
+            if mode == 'batched' or (mode == 'mixed' and number % 2 == 0):
+                write_messages(writer, connections, log, data)
+            else:
+                for row, stamp in enumerate(log.tolist()):
+                    for connection, column in zip(connections, data, strict=True):
+                        writer.write(connection, stamp, column[row])
+    return path
+
+
+@pytest.mark.parametrize('mode', ['batched', 'mixed'])
+@pytest.mark.parametrize('sizes', [[1], [5, 0, 3], [3000], [1000, 7, 2500, 1, 4000]])
+def test_batches_write_the_same_file_as_single_messages(tmp_path, sizes, mode):
+    """Several chunks (1 MB each), batches that end inside a chunk and messages of any size."""
+    batches = [columns(size, seed) for seed, size in enumerate(sizes)]
+    single = write_bag(tmp_path / 'single' / 'bag', batches, mode='single')
+    batched = write_bag(tmp_path / 'batched' / 'bag', batches, mode=mode)
+    assert (batched / 'bag.mcap').read_bytes() == (single / 'bag.mcap').read_bytes()
+    assert (batched / 'metadata.yaml').read_text() == (single / 'metadata.yaml').read_text()
+
+    with AnyReader([batched], default_typestore=TYPESTORE) as reader:  # and it reads back
+        got = [(c.topic, t, bytes(d)) for c, t, d in reader.messages()]
+    expected = [(topic, stamp, column[k])
+                for log, data in batches
+                for k, stamp in enumerate(log.tolist())
+                for (topic, _), column in zip(TOPICS, data, strict=True)]
+    assert sorted(got) == sorted(expected)
+
+
+def test_sqlite3_takes_the_per_message_path(tmp_path):
+    log, data = columns(50, 1)
+    writer = open_writer(tmp_path / 'bag', 'sqlite3')
+    with topics_bag(writer) as connections:
+        write_messages(writer, connections, log, data)
+    with AnyReader([tmp_path / 'bag'], default_typestore=TYPESTORE) as reader:
+        assert reader.message_count == 150
+
+
+def test_mismatched_columns_and_unknown_storage(tmp_path):
+    log, data = columns(4, 2)
+    writer = open_writer(tmp_path / 'bag', 'mcap')
+    with topics_bag(writer) as connections:
+        with pytest.raises(ValueError, match='3 columns of messages for 2 connections'):
+            write_messages(writer, connections[:2], log, data)
+        with pytest.raises(ValueError, match='and 3 log times'):
+            write_messages(writer, connections, log[:3], data)
+    with pytest.raises(OutputError, match='unknown storage'):
+        open_writer(tmp_path / 'other', 'rosbag1')
+    with pytest.raises(OutputError, match='exists already'):
+        open_writer(tmp_path / 'bag', 'mcap')

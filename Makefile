@@ -20,11 +20,12 @@ $(VENV)/.installed: requirements.txt setup.py package.xml
 	$(BIN)/pip install --disable-pip-version-check -q --no-deps -e .
 	touch $@
 
+# the node in process on the example arm (localhost DDS, domain ROS_DOMAIN_ID or 42), then its summary
 demo: venv
-	$(BIN)/spring_balance report config/default.yaml
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/spring_balance demo --config config/default.yaml
 
 test: venv
-	$(BIN)/python -m pytest
+	ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST $(BIN)/python -m pytest
 
 bench: venv
 	for script in bench/bench_*.py; do $(BIN)/python $$script || exit 1; done

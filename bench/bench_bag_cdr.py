@@ -17,7 +17,7 @@ from collections.abc import Callable
 import time
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
 
 from spring_balance_ros.bag.cdr import decode_joint_states, encode_joint_states, split_stamp_ns
 

@@ -51,7 +51,8 @@ def main() -> int:
         batch = rng.uniform(-1.5, 1.5, size=(count, joints))
         model.evaluate_batch(batch[:10_000])
         rate = count / best_of(2, lambda: model.evaluate_batch(batch))
-        print(f'{name:14s} {single_us:12.1f} {single_target:7.0f} {single_target / single_us:6.2f} '
+        single_ratio = single_target / single_us
+        print(f'{name:14s} {single_us:12.1f} {single_target:7.0f} {single_ratio:6.2f} '
               f'{rate:14.0f} {batch_target:9.0f} {rate / batch_target:6.2f}')
     print('ratio >= 1 meets the target (single: target / measured; batch: measured / target)')
     return 0

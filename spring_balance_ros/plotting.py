@@ -1,4 +1,4 @@
-"""PNG figures for every tool: matplotlib's Agg canvas only (no pyplot, no global state, no display).
+"""PNG figures for every tool: matplotlib's Agg canvas only (no pyplot, no global state, no GUI).
 
 matplotlib is imported when a figure is made, so that nothing else pays for it.
 """

@@ -16,8 +16,7 @@ def share_directory() -> Path:
     """The package's share directory (holding ``config/`` and ``launch/``)."""
     candidates = []
     try:
-        from ament_index_python.packages import get_package_share_directory
-        from ament_index_python.packages import PackageNotFoundError
+        from ament_index_python.packages import get_package_share_directory, PackageNotFoundError
         try:
             candidates.append(Path(get_package_share_directory(PACKAGE_NAME)))
         except (PackageNotFoundError, OSError):  # OSError: no AMENT_PREFIX_PATH (no ROS env)

@@ -11,18 +11,11 @@ import numpy.typing as npt
 import pytest
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.serde import SerdeError
-from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys import get_typestore, Stores
 
 from spring_balance_ros.bag.cdr import (
-    CdrError,
-    decode_float64,
-    decode_joint_states,
-    encode_float64,
-    encode_joint_states,
-    JointStateBatch,
-    MALFORMED_REASONS,
-    split_stamp_ns,
-)
+    CdrError, decode_float64, decode_joint_states, encode_float64, encode_joint_states,
+    JointStateBatch, MALFORMED_REASONS, split_stamp_ns)
 from spring_balance_ros.core.errors import SpringBalanceError
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -78,7 +71,7 @@ def serialize(message: object, *, little_endian: bool = True) -> bytes:
 
 
 def oracle(data: bytes | memoryview) -> object | None:
-    """rosbags' reading of one message, None when rosbags rejects it."""
+    """Decode one message as rosbags does; None when rosbags rejects it."""
     try:
         return TYPESTORE.deserialize_cdr(data, JOINT_STATE)
     except SerdeError:

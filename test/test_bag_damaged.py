@@ -1,4 +1,4 @@
-"""Damaged and unreadable inputs: read what is readable and say so, or a clear error naming the file."""
+"""Damaged and unreadable inputs: read what is readable and say so, or an error naming the file."""
 
 from __future__ import annotations
 
@@ -110,4 +110,3 @@ def test_missing_inputs_topics_and_types(tmp_path, bags, default_model):
                   encode_float64([1.0, 2.0]))
     with pytest.raises(BagError, match='is std_msgs/msg/Float64, not sensor_msgs'):
         analyse_input(tmp_path / 'floats', default_model)
-

@@ -15,8 +15,7 @@ from spring_balance_ros.bag.analysis import analyse_input, AnalysisOptions
 from spring_balance_ros.bag.cdr import encode_joint_states
 from spring_balance_ros.bag.simulate import trajectory
 from spring_balance_ros.bag.topics import (
-    evaluation_messages, JOINT_STATE_FIELDS, OUTPUT_TOPICS, output_topic_name,
-    SYSTEM_EFFICIENCY)
+    evaluation_messages, JOINT_STATE_FIELDS, output_topic_name, OUTPUT_TOPICS, SYSTEM_EFFICIENCY)
 from spring_balance_ros.bag.writer import OutputError, write_raw_bag
 from spring_balance_ros.core.workspace import workspace_ranges
 
@@ -89,8 +88,8 @@ def test_output_bag_matches_the_core_message_by_message(tmp_path, default_model,
         assert message.data == pytest.approx(float(expected.system_efficiency), abs=1e-9)
 
 
-def test_storage_files_are_read_directly_and_detected_by_content(tmp_path, default_model,
-                                                                  default_config):
+def test_storage_files_are_read_directly_and_detected_by_content(
+        tmp_path, default_model, default_config):
     write_input(tmp_path / 'mcap', default_model, default_config, 'mcap')
     write_input(tmp_path / 'sqlite', default_model, default_config, 'sqlite3')
     renamed = tmp_path / 'recording.bin'
@@ -110,8 +109,8 @@ def test_frame_ids_are_copied_per_message(tmp_path, default_model, default_confi
             for s, f, row in zip(stamp, frames, q)]
     write_raw_bag(tmp_path / 'in', '/joint_states', JOINT_STATE, log, data)
     analyse_input(tmp_path / 'in', default_model, output=tmp_path / 'out')
-    got = [m.header.frame_id for _, m in read_back(tmp_path / 'out')['/spring_balance/'
-                                                                       'gravity_torque']]
+    outputs = read_back(tmp_path / 'out')
+    got = [m.header.frame_id for _, m in outputs['/spring_balance/gravity_torque']]
     assert got == frames
 
 

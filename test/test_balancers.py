@@ -1,5 +1,4 @@
-"""The pivot balancers against the third paper's figures (DESIGN.md section 5) and first
-principles.
+"""The pivot balancers against the third paper's figures (DESIGN.md section 5), first principles.
 
 References used here are independent of the package's formulas: the paper's closed form eq. 23,
 plane vector geometry (positions, cross products) and finite differences of the spring energy.
@@ -13,10 +12,10 @@ import numpy as np
 import pytest
 
 from spring_balance_ros.balancers import (
-    ADIABATIC_AIR, BalancerError, ConstantForce, CrossMechanism, LinearSpring, PivotGeometry,
-    PneumaticSpring, SpringChoice, StructureI, StructureII, TABLE_1, angle_grid,
-    constant_force_balancer, design_pivot, ideal_linear_balancer, linear_balancer,
-    force_variation, parallelogram_angles, pneumatic_balancer)
+    ADIABATIC_AIR, angle_grid, BalancerError, constant_force_balancer, ConstantForce,
+    CrossMechanism, design_pivot, force_variation, ideal_linear_balancer, linear_balancer,
+    LinearSpring, parallelogram_angles, PivotGeometry, pneumatic_balancer, PneumaticSpring,
+    SpringChoice, StructureI, StructureII, TABLE_1)
 from spring_balance_ros.core import springs
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
 

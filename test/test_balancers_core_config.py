@@ -14,10 +14,9 @@ import xml.etree.ElementTree as ElementTree
 
 import numpy as np
 import pytest
-
 import yaml
 
-from spring_balance_ros.balancers import SpringChoice, StructureI, TABLE_1, angle_grid
+from spring_balance_ros.balancers import angle_grid, SpringChoice, StructureI, TABLE_1
 from spring_balance_ros.balancers.core_config import structure_i_config, structure_i_urdf
 from spring_balance_ros.core import parse_config
 from spring_balance_ros.core.springs import ConstantForce, Linear, Pneumatic
@@ -80,8 +79,11 @@ def _spring_points(model, data, config: dict, q: np.ndarray) -> list[tuple[np.nd
 
 
 def test_config_springs_reproduce_the_pivot_geometry_and_residual():
-    """Spring lengths from Pinocchio's kinematics equal eq. 7; minus the energy gradient over
-    (q1, q2), mimic included, plus gravity gives ``StructureI.joint_residuals``."""
+    """Spring lengths from Pinocchio's kinematics equal eq. 7, and the residuals agree.
+
+    Minus the energy gradient over (q1, q2), mimic included, plus gravity gives
+    ``StructureI.joint_residuals``.
+    """
     model = _model()
     data = model.createData()
     config = structure_i_config(STRUCTURE)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from spring_balance_ros.balancers import (
-    BalancerError, PivotGeometry, StructureII, TABLE_1, angle_grid, constant_force_balancer,
-    force_variation, pneumatic_balancer, size_pneumatic, size_pneumatic_for_pivot)
+    angle_grid, BalancerError, constant_force_balancer, force_variation, PivotGeometry,
+    pneumatic_balancer, size_pneumatic, size_pneumatic_for_pivot, StructureII, TABLE_1)
 
 LINK1 = angle_grid((-90.0, 90.0), step_deg=0.5)
 GEOMETRY = PivotGeometry.from_ratio(crank=TABLE_1.b1, ratio=6.0, angle_deg=86.0)

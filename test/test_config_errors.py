@@ -104,8 +104,8 @@ def test_missing_field_and_law_specific_fields(config_dir):
 
 def test_other_sections(config_dir):
     assert 'payload: mass' in load_error(config_dir, lambda raw: raw['payload'].update(mass=-1))
-    assert 'payload: link' in load_error(config_dir,
-                                        lambda raw: raw['payload'].update(link='nowhere'))
+    assert 'payload: link' in load_error(
+        config_dir, lambda raw: raw['payload'].update(link='nowhere'))
     assert 'workspace: joint1' in load_error(
         config_dir, lambda raw: raw['workspace'].update(joint1=[10, -10]))
     assert 'workspace: jointX' in load_error(

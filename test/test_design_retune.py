@@ -82,8 +82,10 @@ def test_lambda_1(tmp_path):
 
 
 def test_lambda_2(tmp_path):
-    """S13 (90, 0) and S23 (alpha - beta = 0): A'13 = G'12/k13, B'13 = G'13/G'12,
-    (AB)'23 = k13/k23 G'13/G'12."""
+    """Lambda2, S13 (90, 0) and S23 (alpha - beta = 0), against the Table 2 closed forms.
+
+    A'13 = G'12/k13, B'13 = G'13/G'12, (AB)'23 = k13/k23 G'13/G'12.
+    """
     lengths, masses = [0.4, 0.3], [6.0, 3.0]
     config = chain_config(tmp_path, lengths, masses, [
         spring('s13', 900.0, 'link1', 0.1, 90, 'link3', 0.1, 0, adjustable=['a', 'b']),
@@ -102,8 +104,11 @@ def test_lambda_2(tmp_path):
 
 
 def test_lambda_3_2(tmp_path):
-    """S12, S14 (90, 0), S23 (alpha - beta = 0), S24 (180, 180): A'14 = G'13/k14,
-    B'14 = G'14/G'13, B'24 = k14/k24 G'14/G'13, (AB)'23 = (k14 + k24)/k23 (unchanged)."""
+    """Lambda3-2, S12, S14 (90, 0), S23 (alpha - beta = 0), S24 (180, 180), against Table 2.
+
+    A'14 = G'13/k14, B'14 = G'14/G'13, B'24 = k14/k24 G'14/G'13, (AB)'23 = (k14 + k24)/k23
+    (unchanged).
+    """
     lengths, masses = [R2, R3, R4], [M2, M3, M4]
     config = chain_config(tmp_path, lengths, masses, [
         spring('s12', 4000.0, 'link1', 0.1, 90, 'link2', 0.18, 0),

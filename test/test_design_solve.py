@@ -25,7 +25,7 @@ def scrambled(config, unknowns=UNKNOWNS, values=None):
 
 @pytest.mark.parametrize('name', ['default.yaml', 'jhuang2023_4link.yaml'])
 def test_pair_terms_are_the_varying_energy(name):
-    """sum Re(A e^{i(phi_s - phi_t)}) equals U_g + U_s of the core model up to a constant."""
+    """The sum of Re(A e^{i(phi_s - phi_t)}) is U_g + U_s of the core model up to a constant."""
     model = load_config(CONFIG_DIR / name).build_model()
     chain = PlanarChain.build(model.robot, model.options)
     positions = np.random.default_rng(1).uniform(-3.0, 3.0, size=(40, 3))
@@ -94,7 +94,7 @@ def test_linear_spring_solved_by_least_squares(tmp_path):
 
 
 def test_rounded_table4_cannot_balance_with_stiffness_alone(default_config):
-    """b = 0.087 (rounded) over-determines the stiffnesses: a clear failure with the best."""
+    """The rounded b = 0.087 over-determines the stiffnesses: a clear failure with the best."""
     with pytest.raises(DesignError, match='residual') as caught:
         solve_balance(default_config, '*.stiffness', step_deg=20.0)
     best = caught.value.best

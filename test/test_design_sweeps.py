@@ -17,8 +17,11 @@ M2, M3, M4 = 25.0, 26.0, 18.0
 
 
 def test_torque_sweep_of_one_joint(default_config):
-    """Links straight (others at 0): g_1 = g cos(q1) sum m s; balanced: the springs' ground
-    terms carry it all, the internal terms cancel and C stays within Z."""
+    """Joint 1 swept with the links straight (others at 0): g_1 = g cos(q1) sum m s.
+
+    Balanced: the springs' ground terms carry it all, the internal terms cancel and C stays
+    within Z.
+    """
     problem = DesignProblem.from_source(exact_default(default_config))
     sweep = torque_sweep(problem, joint='joint1', points=21)
     np.testing.assert_allclose(sweep.abscissa, np.linspace(-20.0, 180.0, 21), atol=1e-9)
@@ -50,11 +53,14 @@ def test_efficiency_index_against_a14_is_the_papers(default_config):
 
 
 def test_payload_sweep_both_ways(default_config):
-    """Attachments re-tuned (Table 2: A'14 = G'13 / k14) or stiffness re-solved (eq. 27b:
-    k'14 = G'13 / A14); balanced at every mass either way, the index trends opposite."""
+    """Attachments re-tuned or stiffness re-solved: balanced at every mass, opposite trends.
+
+    Table 2: A'14 = G'13 / k14 (re-tuned); eq. 27b: k'14 = G'13 / A14 (re-solved).
+    """
     config = exact_default(default_config)
     masses = [0.0, M4, 2 * M4]
-    kwargs = dict(link='link4', com=(R4 / 2, 0.0, 0.0), step_deg=30.0, index_step_deg=30.0)
+    kwargs = {'link': 'link4', 'com': (R4 / 2, 0.0, 0.0), 'step_deg': 30.0,
+              'index_step_deg': 30.0}
     moved = payload_sweep(config, masses, adjust='attachments', **kwargs)
     stiffened = payload_sweep(config, masses, adjust='stiffness', **kwargs)
     for sweep in (moved, stiffened):

@@ -7,7 +7,7 @@ import pytest
 
 from conftest import CONFIG_DIR
 from spring_balance_ros.core import (
-    Attachment, BalanceModel, load_config, Spring, summarise_workspace, ZeroFreeLength)
+    Attachment, load_config, Spring, summarise_workspace, ZeroFreeLength)
 
 # second paper, Table 3 / eq. 7 with g = 9.8 (independent of the code: closed forms)
 R2, R3, R4 = 0.360, 0.445, 0.300

@@ -35,7 +35,7 @@ def finite_difference_torque(model: BalanceModel, q: np.ndarray) -> np.ndarray:
 
 def random_springs(model_robot, law, rng, count):
     """Springs between random ancestor/descendant links at random 3-D points."""
-    links = [name for name in model_robot.link_names]
+    links = list(model_robot.link_names)
     springs = []
     while len(springs) < count:
         proximal, distal = rng.choice(links, size=2, replace=False)

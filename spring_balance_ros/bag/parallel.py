@@ -20,7 +20,7 @@ import tempfile
 from typing import Any, Final
 
 from spring_balance_ros.bag.analysis import (
-    AnalysisOptions, analyse_input, BagSummary, InputResult, merge_summaries)
+    analyse_input, AnalysisOptions, BagSummary, InputResult, merge_summaries)
 from spring_balance_ros.bag.reader import BagReader, TopicInfo
 from spring_balance_ros.bag.writer import CsvWriter, OutputError
 from spring_balance_ros.core.balance import BalanceModel

@@ -640,8 +640,8 @@ class BagReader:
         expected = _jazzy_hash(msgtype)
         if info.digest and expected and info.digest != expected:
             self.problems.append(
-                f'{self.path}: the recorder\'s {msgtype} type hash {info.digest} differs from '
-                f'Jazzy\'s {expected}; decoding with the Jazzy definition')
+                f"{self.path}: the recorder's {msgtype} type hash {info.digest} differs from "
+                f"Jazzy's {expected}; decoding with the Jazzy definition")
         return info
 
     # -- messages -------------------------------------------------------------------------------

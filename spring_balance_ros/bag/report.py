@@ -202,4 +202,3 @@ def plot_inputs(
         written += plot_series(directory, item, joint_names,
                                prefix=f'input{k}_' if several else '', title=name)
     return written
-

@@ -27,16 +27,16 @@ Pure Python (numpy, scipy; matplotlib only when plotting), no ROS. Modules, one 
 from __future__ import annotations
 
 from spring_balance_ros.balancers.angles import (
-    LINK1_RANGE_DEG, PHI_RANGE_DEG, angle_grid, parallelogram_angles)
+    angle_grid, LINK1_RANGE_DEG, parallelogram_angles, PHI_RANGE_DEG)
 from spring_balance_ros.balancers.designs import (
-    SPRING_KINDS, SpringChoice, constant_force_balancer, design_pivot, ideal_linear_balancer,
-    linear_balancer, pneumatic_balancer)
+    constant_force_balancer, design_pivot, ideal_linear_balancer, linear_balancer,
+    pneumatic_balancer, SPRING_KINDS, SpringChoice)
 from spring_balance_ros.balancers.errors import BalancerError
-from spring_balance_ros.balancers.optimise import PivotOptimum, mean_error_grid, optimise_pivot
+from spring_balance_ros.balancers.optimise import mean_error_grid, optimise_pivot, PivotOptimum
 from spring_balance_ros.balancers.pivot import (
-    PivotBalancer, PivotEvaluation, PivotGeometry, gravity_torque, torque_error_pct)
+    gravity_torque, PivotBalancer, PivotEvaluation, PivotGeometry, torque_error_pct)
 from spring_balance_ros.balancers.pneumatic import (
-    PneumaticSizing, force_variation, size_pneumatic, size_pneumatic_for_pivot)
+    force_variation, PneumaticSizing, size_pneumatic, size_pneumatic_for_pivot)
 from spring_balance_ros.balancers.spring_laws import (
     ADIABATIC_AIR, ConstantForce, ISOTHERMAL, LinearSpring, PneumaticSpring, SpringLaw)
 from spring_balance_ros.balancers.structures import (

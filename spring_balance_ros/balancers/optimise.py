@@ -18,7 +18,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from spring_balance_ros.balancers.designs import SpringChoice, design_pivot
+from spring_balance_ros.balancers.designs import design_pivot, SpringChoice
 from spring_balance_ros.balancers.errors import (
     BalancerError, check_angles, check_bounds, check_positive)
 from spring_balance_ros.balancers.pivot import PivotBalancer, PivotGeometry

@@ -16,7 +16,7 @@ import numpy as np
 
 from spring_balance_ros.balancers.errors import (
     BalancerError, check_angles, check_finite, check_positive)
-from spring_balance_ros.balancers.spring_laws import SpringLaw, checked_tension
+from spring_balance_ros.balancers.spring_laws import checked_tension, SpringLaw
 
 
 def gravity_torque(cmax: float, theta: np.ndarray) -> np.ndarray:

@@ -11,10 +11,10 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from spring_balance_ros.balancers.angles import PHI_RANGE_DEG, angle_grid, parallelogram_angles
-from spring_balance_ros.balancers.designs import SpringChoice, design_pivot
+from spring_balance_ros.balancers.angles import angle_grid, parallelogram_angles, PHI_RANGE_DEG
+from spring_balance_ros.balancers.designs import design_pivot, SpringChoice
 from spring_balance_ros.balancers.errors import BalancerError
-from spring_balance_ros.balancers.optimise import PivotOptimum, mean_error_grid
+from spring_balance_ros.balancers.optimise import mean_error_grid, PivotOptimum
 from spring_balance_ros.balancers.pivot import PivotBalancer, PivotEvaluation, PivotGeometry
 from spring_balance_ros.balancers.structures import ArmParameters, TABLE_1
 from spring_balance_ros.plotting import new_figure, save_png
@@ -211,4 +211,3 @@ def paper_figures(directory: Path, *, arm: ArmParameters = TABLE_1,
             directory / f'fig{number_mean}_link2_{spring}_mean.png',
             title=f'Link 2, {spring.replace("_", " ")}: mean abs error, phi in [18, 162] deg')
     return out
-

@@ -23,7 +23,7 @@ from spring_balance_ros.balancers.designs import constant_force_balancer
 from spring_balance_ros.balancers.errors import BalancerError, check_finite, check_positive
 from spring_balance_ros.balancers.pivot import PivotGeometry
 from spring_balance_ros.balancers.spring_laws import (
-    ISOTHERMAL, PneumaticSpring, SpringLaw, check_polytropic_index, checked_tension)
+    check_polytropic_index, checked_tension, ISOTHERMAL, PneumaticSpring, SpringLaw)
 from spring_balance_ros.core.springs import Pneumatic
 
 

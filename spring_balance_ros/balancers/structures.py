@@ -20,12 +20,12 @@ from typing import Sequence
 import numpy as np
 
 from spring_balance_ros.balancers.angles import (
-    DEFAULT_STEP_DEG, LINK1_RANGE_DEG, PHI_RANGE_DEG, angle_grid, parallelogram_angles)
-from spring_balance_ros.balancers.designs import SpringChoice, design_pivot
+    angle_grid, DEFAULT_STEP_DEG, LINK1_RANGE_DEG, parallelogram_angles, PHI_RANGE_DEG)
+from spring_balance_ros.balancers.designs import design_pivot, SpringChoice
 from spring_balance_ros.balancers.errors import BalancerError, check_angles, check_positive
 from spring_balance_ros.balancers.pivot import (
-    PivotBalancer, PivotEvaluation, PivotGeometry, gravity_torque, torque_error_pct)
-from spring_balance_ros.balancers.spring_laws import ConstantForce, SpringLaw, checked_tension
+    gravity_torque, PivotBalancer, PivotEvaluation, PivotGeometry, torque_error_pct)
+from spring_balance_ros.balancers.spring_laws import checked_tension, ConstantForce, SpringLaw
 
 PAPER_GRAVITY = 9.8
 

@@ -17,8 +17,7 @@ import sys
 from typing import Any
 
 from spring_balance_ros import resources
-from spring_balance_ros.bag.analysis import (
-    AnalysisOptions, DEFAULT_SERIES_BUCKETS, DEFAULT_TOPIC)
+from spring_balance_ros.bag.analysis import AnalysisOptions, DEFAULT_SERIES_BUCKETS, DEFAULT_TOPIC
 from spring_balance_ros.bag.merge import DEFAULT_MAX_ENTRIES
 from spring_balance_ros.bag.parallel import analyse_inputs, check_inputs, ModelSource
 from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
@@ -30,7 +29,7 @@ from spring_balance_ros.core.config import load_config
 
 COMMAND = 'bag'
 HELP = ('analyse joint_states recordings (rosbag2, MCAP or sqlite3): torques, efficiency and '
-        'energy, the node\'s topics into a new bag, a report with plots')
+        "energy, the node's topics into a new bag, a report with plots")
 ROBOT_DESCRIPTION_TOPIC = '/robot_description'
 
 
@@ -39,11 +38,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='rosbag2 directory or storage file (.mcap, .db3)')
     parser.add_argument('--config', metavar='C',
                         help='YAML config (default: the shipped example arm); without '
-                             'robot.urdf the bag\'s /robot_description is used')
+                             "robot.urdf the bag's /robot_description is used")
     parser.add_argument('--topic', default=DEFAULT_TOPIC,
                         help='the sensor_msgs/JointState topic (default: %(default)s)')
     parser.add_argument('--out', metavar='OUT',
-                        help='write the node\'s topics (/spring_balance/...) into this new MCAP '
+                        help="write the node's topics (/spring_balance/...) into this new MCAP "
                              'bag; with several inputs, a folder with one bag per input')
     parser.add_argument('--csv', metavar='F', help='one row per evaluated message')
     parser.add_argument('--report', metavar='DIR', help='write summary.json and PNG plots')
@@ -201,4 +200,3 @@ def format_text(result: dict[str, Any]) -> str:
     if not result['complete']:
         lines.append('WARNING: some input was damaged; the numbers cover what was readable')
     return '\n'.join(lines)
-

@@ -27,15 +27,15 @@ from typing import Any, Sequence
 import numpy as np
 
 from spring_balance_ros.balancers.angles import (
-    DEFAULT_STEP_DEG, LINK1_RANGE_DEG, angle_grid, parallelogram_angles)
-from spring_balance_ros.balancers.designs import SPRING_KINDS, SpringChoice, design_pivot
+    angle_grid, DEFAULT_STEP_DEG, LINK1_RANGE_DEG, parallelogram_angles)
+from spring_balance_ros.balancers.designs import design_pivot, SPRING_KINDS, SpringChoice
 from spring_balance_ros.balancers.errors import BalancerError, check_bounds, check_finite
 from spring_balance_ros.balancers.optimise import (
     DEFAULT_ANGLE_BOUNDS_DEG, DEFAULT_RATIO_BOUNDS, mean_error_grid, optimise_pivot)
 from spring_balance_ros.balancers.pivot import PivotBalancer, PivotEvaluation, PivotGeometry
 from spring_balance_ros.balancers.pneumatic import (
     force_variation, size_pneumatic, size_pneumatic_for_pivot)
-from spring_balance_ros.core.springs import Linear, Pneumatic, law_to_dict
+from spring_balance_ros.core.springs import law_to_dict, Linear, Pneumatic
 
 COMMAND = 'balancer'
 HELP = ('pivot and pneumatic balancers of 2-DOF arms (Quaglia and Yin): torque error, best '
@@ -396,7 +396,7 @@ def format_text(result: dict[str, Any]) -> str:
     if action in ('pivot', 'optimise'):
         span = f"theta1 in [{_g(result['range_deg'])}] deg"
         if result['parallelogram_phi_deg']:
-            span = (f"theta2 = phi + theta1 - 180 over {span}, phi in "
+            span = (f'theta2 = phi + theta1 - 180 over {span}, phi in '
                     f"[{_g(result['parallelogram_phi_deg'])}] deg")
         lines.append(f"{action}: {result['spring']} spring, Cmax {_g(result['cmax'])} N m, "
                      f"crank {_g(result['crank'])} m; {span} ({result['samples']} samples)")

@@ -45,7 +45,7 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
 
 
 def check_common_options(args: argparse.Namespace) -> None:
-    """InputError for values argparse lets through."""
+    """Raise InputError for values argparse lets through."""
     if args.step is not None and not args.step > 0:
         raise InputError(f'--step must be positive, got {args.step}')
     if args.tolerance is not None and not args.tolerance > 0:

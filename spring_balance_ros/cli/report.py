@@ -89,6 +89,7 @@ def format_text(result: dict[str, Any]) -> str:
         law = spring['law']
         strength = spring.get('stiffness', spring.get('force', spring.get('charge_pressure')))
         proximal, distal = spring['proximal'], spring['distal']
+
         def where(attachment: dict[str, Any], distance: str, angle: str) -> str:
             if 'point' in attachment:
                 return f'{attachment["link"]} {attachment["point"]}'

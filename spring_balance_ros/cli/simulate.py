@@ -6,8 +6,7 @@ import argparse
 from typing import Any
 
 from spring_balance_ros import resources
-from spring_balance_ros.bag.simulate import (
-    DEFAULT_DURATION_S, DEFAULT_RATE_HZ, simulate_recording)
+from spring_balance_ros.bag.simulate import DEFAULT_DURATION_S, DEFAULT_RATE_HZ, simulate_recording
 from spring_balance_ros.cli.common import InputError
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config

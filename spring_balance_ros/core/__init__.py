@@ -13,8 +13,8 @@ from __future__ import annotations
 
 from spring_balance_ros.core.attachments import Attachment, Spring
 from spring_balance_ros.core.balance import BalanceModel, BalanceOptions, Evaluation
-from spring_balance_ros.core.config import BalanceConfig, load_config, parse_config
-from spring_balance_ros.core.config import springs_to_yaml
+from spring_balance_ros.core.config import (
+    BalanceConfig, load_config, parse_config, springs_to_yaml)
 from spring_balance_ros.core.errors import (
     AttachmentError, ConfigError, DesignError, JointStateError, ModelError, OutputError,
     SpringBalanceError)
@@ -25,7 +25,7 @@ from spring_balance_ros.core.workspace import summarise_workspace, workspace_ran
 __all__ = [
     'Attachment', 'AttachmentError', 'BalanceConfig', 'BalanceModel', 'BalanceOptions',
     'ConfigError', 'ConstantForce', 'DesignError', 'Evaluation', 'JointStateError', 'Linear',
-    'load_config', 'ModelError', 'parse_config', 'Payload', 'Pneumatic', 'Robot', 'Spring',
-    'SpringBalanceError', 'springs_to_yaml', 'summarise_workspace', 'workspace_ranges',
+    'load_config', 'ModelError', 'OutputError', 'parse_config', 'Payload', 'Pneumatic', 'Robot',
+    'Spring', 'SpringBalanceError', 'springs_to_yaml', 'summarise_workspace', 'workspace_ranges',
     'ZeroFreeLength',
 ]

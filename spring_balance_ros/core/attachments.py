@@ -23,7 +23,7 @@ import numpy as np
 from spring_balance_ros.core.errors import AttachmentError
 from spring_balance_ros.core.kinematics import Frames
 from spring_balance_ros.core.robot import Robot
-from spring_balance_ros.core.springs import SpringLaw, law_to_dict
+from spring_balance_ros.core.springs import law_to_dict, SpringLaw
 
 PARALLEL_TOLERANCE = 1e-9
 
@@ -136,7 +136,8 @@ class PlanarGeometry:
             return self.neutral.points(np.array([body]), local[None, :])[0, 0]
         if link in self.distal_joints:
             joint = self.distal_joints[link]
-            matches = [child for child in self._children(body) if robot.model.names[child] == joint]
+            matches = [child for child in self._children(body)
+                       if robot.model.names[child] == joint]
             if not matches:
                 raise AttachmentError(
                     f'spring {spring!r}: robot.distal_joints names {joint!r} for link {link!r}, '
@@ -160,8 +161,9 @@ class PlanarGeometry:
             if np.linalg.norm(np.cross(reference, axis)) > PARALLEL_TOLERANCE:
                 raise AttachmentError(
                     f'spring {spring!r}: planar attachment parameters need parallel joint axes '
-                    f'along the spring, but joint {self.robot.model.names[body]!r} is not parallel '
-                    f'to joint {self.robot.model.names[path[1]]!r}; give 3-D points instead')
+                    f'along the spring, but joint {self.robot.model.names[body]!r} is not '
+                    f'parallel to joint {self.robot.model.names[path[1]]!r}; give 3-D points '
+                    f'instead')
         return reference
 
     def frame(

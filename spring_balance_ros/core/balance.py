@@ -37,8 +37,7 @@ from spring_balance_ros.core.attachments import (
 from spring_balance_ros.core.errors import AttachmentError, JointStateError
 from spring_balance_ros.core.kinematics import dot, Frames, PosePolynomials, Scratch, triple
 from spring_balance_ros.core.robot import Payload, Robot
-from spring_balance_ros.core.split import (
-    add_pair_terms, build_split_plan, link_lengths, SplitPlan)
+from spring_balance_ros.core.split import add_pair_terms, build_split_plan, link_lengths, SplitPlan
 from spring_balance_ros.core.springs import ZeroFreeLength
 
 DEFAULT_CHUNK = 4096
@@ -449,8 +448,8 @@ class BalanceModel:
             pair_block = np.concatenate((pair_torque, terms[pair_terms.pseudo]))
         joints = len(self.joint_names)
         signed = self._split_sums @ pair_torque
-        absolute = (np.abs(pair_block) if scratch is None else
-                    np.abs(pair_block, out=scratch.array(self, 'pair magnitude', pair_block.shape)))
+        absolute = (np.abs(pair_block) if scratch is None else np.abs(
+            pair_block, out=scratch.array(self, 'pair magnitude', pair_block.shape)))
         sums = self._magnitude_sums @ absolute
         ratios = len(sums) - joints >> 1  # e_1..e_n, e_sys, e_S per spring
         numerator, denominator = sums[joints:joints + ratios], sums[joints + ratios:]

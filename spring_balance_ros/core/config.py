@@ -7,7 +7,7 @@ errors, so a typo is never silently ignored.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 import math
 import os
 from pathlib import Path
@@ -20,7 +20,7 @@ from spring_balance_ros.core.balance import BalanceModel, BalanceOptions
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
 from spring_balance_ros.core.robot import DEFAULT_GRAVITY, Payload, Robot
 from spring_balance_ros.core.springs import (
-    ConstantForce, LAWS, law_to_dict, Linear, Pneumatic, SpringLaw, ZeroFreeLength)
+    ConstantForce, law_to_dict, LAWS, Linear, Pneumatic, SpringLaw, ZeroFreeLength)
 
 TOP_LEVEL_KEYS = ('robot', 'workspace', 'payload', 'springs')
 ROBOT_KEYS = ('urdf', 'base_link', 'gravity', 'link_lengths', 'distal_joints', 'tips')
@@ -331,7 +331,8 @@ def parse_config(raw: Any, *, source: str = '<config>', base_dir: Path | None = 
     for name in ranges.mapping:
         low, high = ranges.vector(name, length=2)
         if not low < high:
-            raise ranges.error(str(name), f'must be [low, high] with low < high, got {[low, high]}')
+            raise ranges.error(
+                str(name), f'must be [low, high] with low < high, got {[low, high]}')
         workspace[str(name)] = (low, high)
 
     payload = None

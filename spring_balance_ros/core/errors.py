@@ -8,7 +8,7 @@ class SpringBalanceError(Exception):
 
 
 class ConfigError(SpringBalanceError):
-    """A config file (or mapping) is malformed; the message names the file, the spring, the field."""
+    """A config file (or mapping) is malformed; the message names the file, spring and field."""
 
 
 class ModelError(SpringBalanceError):

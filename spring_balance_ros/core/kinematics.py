@@ -242,7 +242,8 @@ class JointTree:
             placed = parent_rotation @ self.placement_rotation[body]
             axis_world = placed @ self.local_axis[body]
             axis[:, body] = axis_world
-            origin[:, body] = origin[:, parent] + parent_rotation @ self.placement_translation[body]
+            origin[:, body] = (origin[:, parent]
+                               + parent_rotation @ self.placement_translation[body])
             if self.prismatic[body]:
                 origin[:, body] += axis_world * value[:, None]
                 rotation[:, body] = placed
@@ -250,7 +251,8 @@ class JointTree:
             cross = skew(self.local_axis[body])
             sine = np.sin(value)[:, None, None]
             versine = (1.0 - np.cos(value))[:, None, None]
-            rotation[:, body] = placed + sine * (placed @ cross) + versine * (placed @ (cross @ cross))
+            rotation[:, body] = (placed + sine * (placed @ cross)
+                                 + versine * (placed @ (cross @ cross)))
         return Frames(rotation, origin, axis)
 
     def gravity_torque(
@@ -471,7 +473,7 @@ class PosePolynomials:
     def term_count(self) -> int:
         return len(self._terms)
 
-    def compile(self) -> CompiledPolynomials:
+    def compile(self) -> CompiledPolynomials:  # noqa: A003 (the polynomials' own verb)
         """Lay the products out for evaluation (see ``CompiledPolynomials``)."""
         cubic = [any(len(forms) == 3 for _, forms in term) for term in self._terms]
         # a term without products is zero: one product of weight 0 keeps its place

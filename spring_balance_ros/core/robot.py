@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Mapping, Sequence
+from typing import Iterable, Sequence
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
@@ -64,7 +64,7 @@ class JointInfo:
 
 
 def _parse_urdf_joints(urdf_xml: str, source: str) -> tuple[dict[str, dict], str]:
-    """Return the URDF's joints (type, mimic) by name and its root link, refusing the unsupported."""
+    """Return the URDF's joints (type, mimic) by name and its root link; refuse unsupported."""
     try:
         root = ElementTree.fromstring(urdf_xml)
     except ElementTree.ParseError as err:
@@ -81,7 +81,8 @@ def _parse_urdf_joints(urdf_xml: str, source: str) -> tuple[dict[str, dict], str
             what = 'a floating base' if kind == 'floating' else f'joint type {kind!r}'
             raise ModelError(
                 f'{source}: joint {name!r} is {what}, which is not supported '
-                f'(supported: {", ".join(SUPPORTED_JOINT_TYPES)}); spring balance needs a fixed base')
+                f'(supported: {", ".join(SUPPORTED_JOINT_TYPES)}); spring balance needs a '
+                f'fixed base')
         child = element.find('child')
         if child is not None:
             children.add(child.get('link'))
@@ -146,8 +147,8 @@ class Robot:
             raise ModelError(f'{source}: base_link {self.base_link!r} is not a link of the URDF')
         if model.frames[model.getFrameId(self.base_link)].parentJoint != 0:
             raise ModelError(
-                f'{source}: base_link {self.base_link!r} is moved by a joint; the ground link must '
-                f'be the URDF root {root_link!r} or fixed to it')
+                f'{source}: base_link {self.base_link!r} is moved by a joint; the ground link '
+                f'must be the URDF root {root_link!r} or fixed to it')
 
         joints: list[JointInfo] = []
         for body in range(1, model.njoints):

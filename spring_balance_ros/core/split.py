@@ -105,8 +105,10 @@ def add_pair_terms(
     segments: Sequence[Vector],
     joint_axes: Sequence[Vector],
 ) -> PairTerms:
-    """Add the pair torques and pseudo-stiffnesses; ``segments`` and ``joint_axes`` (by model
-    joint) as factors of ``polynomials``."""
+    """Add the pair torques and pseudo-stiffnesses to ``polynomials``.
+
+    ``segments`` and ``joint_axes`` (by model joint) are the factors.
+    """
     start = polynomials.term_count
     for pair, joint in zip(*plan.entries):
         polynomials.add(triple(joint_axes[joint], segments[plan.pair_first[pair]],
@@ -160,7 +162,8 @@ def link_lengths(
         for body in spring.path:
             if body in by_body:
                 continue
-            children = [child for child in range(1, tree.body_count) if tree.parents[child] == body]
+            children = [child for child in range(1, tree.body_count)
+                        if tree.parents[child] == body]
             if len(children) == 1:
                 length = float(np.linalg.norm(
                     neutral_origins[children[0]] - neutral_origins[body]))

@@ -158,9 +158,10 @@ class ConstantForce:
 class Pneumatic:
     """Gas spring: cylinder of piston ``area`` A with an auxiliary volume (third paper eq. 37-38).
 
-    The stroke x grows as the gas expands: x = l - l_ref for ``acts='push'`` (the spring pushes its
-    points apart) and x = l_ref - l for ``acts='pull'``. With the gas volume V = V_aux + A x, charge
-    pressure P0 at x = 0 and polytropic index n (1: the paper's P V = const; 1.4: adiabatic air),
+    The stroke x grows as the gas expands: x = l - l_ref for ``acts='push'`` (the spring pushes
+    its points apart) and x = l_ref - l for ``acts='pull'``. With the gas volume V = V_aux + A x,
+    charge pressure P0 at x = 0 and polytropic index n (1: the paper's P V = const; 1.4: adiabatic
+    air),
 
         P = P0 (V_aux / V)^n,     magnitude of the force P A,
         T = -P A (push) or +P A (pull),      dT/dl = n P A^2 / V (either way),

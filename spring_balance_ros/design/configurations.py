@@ -46,8 +46,7 @@ from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.core.robot import Robot
 from spring_balance_ros.core.springs import ZeroFreeLength
-from spring_balance_ros.design.parameters import (
-    link_length, Parameter, ParameterError)
+from spring_balance_ros.design.parameters import link_length, Parameter, ParameterError
 from spring_balance_ros.design.planar import body_label, NotPlanarError, planar_axis
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.solve import solve_problem, SolveResult

@@ -6,14 +6,16 @@ When every joint is revolute about one axis n, write in-plane vectors as complex
 each axis along n). A ZFL spring's path P -> D is the sum of segments ``w_t`` fixed in its bodies
 (DESIGN.md section 4), and gravity is a sum of first moments ``M_t`` of the bodies:
 
-    U_s = const + sum_{s<t} k w_s(q) . w_t(q) = const + sum_{s<t} Re(k w_s conj(w_t) e^{i(phi_s - phi_t)})
-    U_g = const - sum_t g . M_t(q)             = const + sum_t Re(-g conj(M_t) e^{-i phi_t})
+    U_s = const + sum_{s<t} k w_s(q) . w_t(q)
+        = const + sum_{s<t} Re(k w_s conj(w_t) e^{i(phi_s - phi_t)})
+    U_g = const - sum_t g . M_t(q)
+        = const + sum_t Re(-g conj(M_t) e^{-i phi_t})
 
-with ``M_t = m_t c_t + sum_children m(subtree c) (o_c - o_t)`` (in-plane, at q = 0). Every body pair
-(s, t), s an ancestor of t, has its own frequency ``phi_s - phi_t`` (the joints between them), so
-these functions are linearly independent on any open set of configurations and
+with ``M_t = m_t c_t + sum_children m(subtree c) (o_c - o_t)`` (in-plane, at q = 0). Every body
+pair (s, t), s an ancestor of t, has its own frequency ``phi_s - phi_t`` (the joints between
+them), so these functions are linearly independent on any open set of configurations and
 
-    U_g + U_s = const   <=>   A_{s,t} = [s = 0] G_t + sum_springs k w_s conj(w_t) = 0  for all (s, t)
+    U_g + U_s = const  <=>  A_{s,t} = [s = 0] G_t + sum_springs k w_s conj(w_t) = 0 for all (s, t)
 
 Divided by ``r_s r_t`` (``r_0`` = 1 m), ``A_{0,t}`` is the second paper's eq. 16a (gravitational
 plus elastic pseudo-stiffnesses between the ground and link t, as a phasor: both the cosine and

@@ -23,6 +23,7 @@ from spring_balance_ros.design.optimise import ParetoResult
 from spring_balance_ros.design.sweeps import ParameterSweep, PayloadSweep, TorqueSweep
 from spring_balance_ros.plotting import panels, save_png
 
+
 def plot_torque_sweep(sweep: TorqueSweep, path: Path, *, title: str = '') -> Path:
     """One panel per joint: g, the balancing spring torque, the internal torque and C."""
     evaluation = sweep.evaluation

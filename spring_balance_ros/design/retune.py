@@ -29,7 +29,7 @@ from spring_balance_ros.core.robot import Payload
 from spring_balance_ros.design.parameters import adjustable_parameters, ParameterError
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.solve import (
-    DEFAULT_STARTS, infeasible_message, SolveResult, solve_problem)
+    DEFAULT_STARTS, infeasible_message, solve_problem, SolveResult)
 
 UNITS = {'a': 'm', 'b': 'm', 'alpha_deg': 'deg', 'beta_deg': 'deg', 'stiffness': 'N/m'}
 

@@ -32,7 +32,7 @@ from spring_balance_ros.core.robot import Payload
 from spring_balance_ros.design.optimise import (
     _Evaluator, _setup, default_dependents, DEFAULT_INDEX_STEP_DEG, Objective, spanned_joints)
 from spring_balance_ros.design.parameters import (
-    has_stiffness, link_length, Parameter, PLANAR_FIELDS, ParameterError)
+    has_stiffness, link_length, Parameter, ParameterError, PLANAR_FIELDS)
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.retune import retune
 from spring_balance_ros.design.solve import solve_problem
@@ -104,8 +104,10 @@ def torque_sweep(problem: DesignProblem, springs: Sequence[Spring] | None = None
 
 
 def sweep_values(low: float, high: float, points: int) -> np.ndarray:
-    """``points`` values from ``low`` to ``high``; a zero lower bound is left out (a = 0 cannot
-    carry a zero-free-length spring's load)."""
+    """``points`` values from ``low`` to ``high``.
+
+    A zero lower bound is left out: a = 0 cannot carry a zero-free-length spring's load.
+    """
     if points < 2:
         raise ParameterError(f'a sweep needs at least 2 points, got {points}')
     if not (math.isfinite(low) and math.isfinite(high)) or not low < high:

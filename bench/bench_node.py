@@ -2,9 +2,9 @@
 
 Three processes on one ROS domain (LOCALHOST discovery only):
 
-- the node (``SpringBalanceNode`` on a ``SingleThreadedExecutor``, as ``spring_balance_node``
-  runs it), which reports its own CPU time (``os.times``) over the measurement window and its
-  message counters;
+- the node (``SpringBalanceNode`` spun as ``spring_balance_node`` spins it: by default a
+  ``SingleThreadedExecutor``, ``--executors`` to compare), which reports its own CPU time
+  (``os.times``) over the measurement window and its message counters;
 - a publisher sweeping the default arm through its workspace at the given rate, stamping each
   message with the wall clock when it is published;
 - this process, receiving ``~/residual_torque`` as any subscriber would and measuring the
@@ -12,8 +12,12 @@ Three processes on one ROS domain (LOCALHOST discovery only):
 
 Usage::
 
-    cd /work/main && PYTHONPATH=. /tmp/venv/bin/python bench/bench_node.py
+    ROS_DOMAIN_ID=61 .venv/bin/python bench/bench_node.py          # from the repository root
     ... bench/bench_node.py --rates 1000 --duration 10 --cases reliable/best_effort --json
+    ... bench/bench_node.py --executors single events             # compare the executors
+
+The domain is ``--domain-id``, else ``BENCH_ROS_DOMAIN_ID``, else ``ROS_DOMAIN_ID`` (88 when
+none is set), so the benchmark stays off other ROS work on the machine.
 
 A case is ``<publisher reliability>/<node subscription reliability>``: ``reliable/best_effort``
 is the default node with a reliable publisher (the target case), ``reliable/reliable`` overrides
@@ -21,9 +25,12 @@ the node's subscription with ``qos_overrides./joint_states.subscription.reliabil
 
 Targets at 1 kHz with a reliable publisher: >= 99.9 % evaluated, p99 < 2 ms, < 0.5 core.
 Columns: ``share`` evaluated / sent, ``<2ms`` share of outputs within 2 ms of their input stamp,
-``cores`` node CPU, ``cb us`` mean wall time of the node's joint_states callback, ``pub`` and
-``recv`` the publisher's and this receiver's CPU. A scheduling probe runs first: on a shared VM,
-stalls of the whole machine bound the latency percentiles from below.
+``cores`` node CPU, ``cb us`` and ``cb cpu`` mean wall and CPU time (us) of the node's
+joint_states callback, ``core`` the CPU time of the core's ``BalanceModel.evaluate`` in it,
+``pub`` and ``recv`` the publisher's and this receiver's CPU, ``load`` the machine's 1-minute load
+average at the end of the case (other work on the machine inflates everything). A scheduling
+probe runs first: on a shared VM, stalls of the whole machine bound the latency percentiles from
+below.
 """
 
 from __future__ import annotations
@@ -44,6 +51,7 @@ DEFAULT_RATES = (1000.0, 2000.0)
 DEFAULT_DURATION_S = 10.0
 DEFAULT_CASES = ('reliable/best_effort', 'reliable/reliable')
 DEFAULT_DOMAIN_ID = 88
+DEFAULT_EXECUTOR = 'single'
 SWEEP_SAMPLES = 4096
 DRAIN_S = 0.5
 READY_TIMEOUT_S = 20.0
@@ -81,31 +89,45 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
     from rclpy.executors import ExternalShutdownException
     from rclpy.parameter import Parameter
 
-    from spring_balance_ros.node.executors import make_executor
+    from spring_balance_ros.node.executors import (
+        make_executor, runs_coroutine_callbacks, spin_until_shutdown)
     from spring_balance_ros.node.node import SpringBalanceNode
 
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
     overrides = [Parameter('qos_overrides./joint_states.subscription.reliability',
                            value=subscription_reliability)]
-    node = SpringBalanceNode(context=context, parameter_overrides=overrides)
     executor = make_executor(executor_name, context=context)
+    node = SpringBalanceNode(context=context, parameter_overrides=overrides,
+                             coroutine_services=runs_coroutine_callbacks(executor))
     executor.add_node(node)
     input_latency_ns = array('q')
     callback_ns = array('q')
+    callback_cpu_ns = array('q')
     subscription = node._joint_state_subscription  # noqa: SLF001 -- timing wrapper
     evaluate_callback = subscription.callback
 
     def timed_callback(message: Any) -> None:
         entered = time.time_ns()
+        entered_cpu = time.thread_time_ns()
         stamp = message.header.stamp
         input_latency_ns.append(entered - (stamp.sec * 1_000_000_000 + stamp.nanosec))
         evaluate_callback(message)
+        callback_cpu_ns.append(time.thread_time_ns() - entered_cpu)
         callback_ns.append(time.time_ns() - entered)
 
     subscription.callback = timed_callback
+    model = node.model
+    core_evaluate = model.evaluate
+    evaluate_cpu_ns = array('q')
 
-    finished = threading.Event()
+    def timed_evaluate(positions: Any) -> Any:
+        entered_cpu = time.thread_time_ns()
+        evaluation = core_evaluate(positions)
+        evaluate_cpu_ns.append(time.thread_time_ns() - entered_cpu)
+        return evaluation
+
+    model.evaluate = timed_evaluate  # the node's model does not change during the run
 
     def watch() -> None:
         start.wait()
@@ -126,14 +148,18 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
             'input_latency_p99_ms': _percentile_ms(input_latency_ns, 99),
             'callback_mean_us': (sum(callback_ns) / len(callback_ns) / 1e3 if callback_ns
                                  else math.nan),
+            'callback_cpu_mean_us': (sum(callback_cpu_ns) / len(callback_cpu_ns) / 1e3
+                                     if callback_cpu_ns else math.nan),
+            'evaluate_cpu_mean_us': (sum(evaluate_cpu_ns) / len(evaluate_cpu_ns) / 1e3
+                                     if evaluate_cpu_ns else math.nan),
+            'load_average_1min': os.getloadavg()[0],
         })
-        finished.set()
+        context.try_shutdown()  # ends the spin below
 
     threading.Thread(target=watch, daemon=True).start()
     ready.set()
     try:
-        while not finished.is_set() and context.ok():
-            executor.spin_once(timeout_sec=0.05)
+        spin_until_shutdown(executor, context)  # as spring_balance_node spins
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -323,6 +349,9 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
         'node_input_latency_p50_ms': node_result['input_latency_p50_ms'],
         'node_input_latency_p99_ms': node_result['input_latency_p99_ms'],
         'node_callback_mean_us': node_result['callback_mean_us'],
+        'node_callback_cpu_mean_us': node_result['callback_cpu_mean_us'],
+        'core_evaluate_cpu_mean_us': node_result['evaluate_cpu_mean_us'],
+        'load_average_1min': node_result['load_average_1min'],
     }
 
 
@@ -354,7 +383,7 @@ def probe_scheduling(duration_s: float = 5.0, period_s: float = 0.001) -> dict[s
 def format_table(results: list[dict[str, Any]]) -> str:
     header = (f'{"executor":<8} {"rate":>6} {"pub/sub QoS":<22} {"sent":>6} {"evaluated":>9} '
               f'{"share":>8} {"p50 ms":>7} {"p99 ms":>7} {"<2ms":>7} {"max ms":>7} {"cores":>6} '
-              f'{"cb us":>6} {"pub":>5} {"recv":>5}')
+              f'{"cb us":>6} {"cb cpu":>6} {"core":>5} {"pub":>5} {"recv":>5} {"load":>5}')
     lines = [header, '-' * len(header)]
     for item in results:
         case = f'{item["publisher_reliability"]}/{item["subscription_reliability"]}'
@@ -364,7 +393,9 @@ def format_table(results: list[dict[str, Any]]) -> str:
             f'{item["latency_p50_ms"]:>7.3f} {item["latency_p99_ms"]:>7.3f} '
             f'{100 * item["latency_under_2ms_share"]:>6.2f}% {item["latency_max_ms"]:>7.2f} '
             f'{item["node_cpu_cores"]:>6.3f} {item["node_callback_mean_us"]:>6.0f} '
-            f'{item["publisher_cpu_cores"]:>5.2f} {item["receiver_cpu_cores"]:>5.2f}')
+            f'{item["node_callback_cpu_mean_us"]:>6.0f} '
+            f'{item["core_evaluate_cpu_mean_us"]:>5.0f} {item["publisher_cpu_cores"]:>5.2f} '
+            f'{item["receiver_cpu_cores"]:>5.2f} {item["load_average_1min"]:>5.2f}')
     return '\n'.join(lines)
 
 
@@ -374,9 +405,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--duration', type=float, default=DEFAULT_DURATION_S)
     parser.add_argument('--cases', nargs='+', default=list(DEFAULT_CASES),
                         help='publisher/subscription reliability pairs, e.g. reliable/best_effort')
-    parser.add_argument('--domain-id', type=int,
-                        default=int(os.environ.get('BENCH_ROS_DOMAIN_ID', DEFAULT_DOMAIN_ID)))
-    parser.add_argument('--executors', nargs='+', default=['events'],
+    parser.add_argument('--domain-id', type=int, default=int(
+        os.environ.get('BENCH_ROS_DOMAIN_ID') or os.environ.get('ROS_DOMAIN_ID')
+        or DEFAULT_DOMAIN_ID))
+    parser.add_argument('--executors', nargs='+', default=[DEFAULT_EXECUTOR],
                         choices=['events', 'single'], help='executor(s) of the node process')
     parser.add_argument('--json', action='store_true', help='print the results as JSON')
     parser.add_argument('--no-probe', action='store_true',

@@ -1,17 +1,17 @@
-"""Launch the spring balance node.
+r"""Launch the spring balance node.
 
 ::
 
     ros2 launch spring_balance_ros spring_balance.launch.py
-    ros2 launch spring_balance_ros spring_balance.launch.py namespace:=arm \\
-        config_file:=/path/to/arm.yaml joint_states_topic:=/joint_states \\
+    ros2 launch spring_balance_ros spring_balance.launch.py namespace:=arm \
+        config_file:=/path/to/arm.yaml joint_states_topic:=/joint_states \
         effort_command_topic:=/effort_controller/commands params_file:=/path/to/params.yaml
 
 Arguments: ``namespace``, ``config_file`` (the balance config; default: the package's
 config/default.yaml), ``params_file`` (optional ROS parameter file for the node: thresholds,
 payload, ``effort_command.*``, QoS overrides), ``joint_states_topic``,
 ``robot_description_topic``, ``effort_command_topic`` (remaps ``~/effort_command``, e.g. onto a
-JointGroupEffortController's ``commands``), ``use_sim_time``, ``executor`` (events | single) and
+JointGroupEffortController's ``commands``), ``use_sim_time``, ``executor`` (single | events) and
 ``log_level``.
 """
 
@@ -76,7 +76,7 @@ def generate_launch_description() -> LaunchDescription:
                                           'effort_command.enabled: true)'),
         DeclareLaunchArgument('use_sim_time', default_value='false', choices=['true', 'false'],
                               description='Use /clock'),
-        DeclareLaunchArgument('executor', default_value='events', choices=['events', 'single'],
+        DeclareLaunchArgument('executor', default_value='single', choices=['events', 'single'],
                               description='rclpy executor of the node'),
         DeclareLaunchArgument('log_level', default_value='info',
                               choices=['debug', 'info', 'warn', 'error', 'fatal'],

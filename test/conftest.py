@@ -1,8 +1,10 @@
-"""Shared fixtures: the shipped configs and small URDFs written for the tests."""
+"""Shared fixtures: the shipped configs, small URDFs written for the tests, the node's graph."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
+from typing import Any, Iterator
 
 import pytest
 
@@ -10,6 +12,9 @@ from spring_balance_ros.core import load_config
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIG_DIR = REPO / 'config'
+#: The ROS domain of every node test (in-process graphs and the node processes they start):
+#: ROS_DOMAIN_ID when set, so that tests running beside other ROS work pick their own.
+NODE_TEST_DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID') or 61)
 
 
 def link_xml(name: str, mass: float, com: tuple[float, float, float]) -> str:
@@ -53,3 +58,26 @@ def arm7_config():
 @pytest.fixture(scope='session')
 def arm7_model(arm7_config):
     return arm7_config.build_model()
+
+
+# -- the node on an in-process rclpy graph ------------------------------------------------------
+
+
+@pytest.fixture
+def graph() -> Iterator[Any]:
+    """A ``LocalGraph``: own context, localhost discovery, ``NODE_TEST_DOMAIN_ID``."""
+    from spring_balance_ros.node.graph import LocalGraph  # rclpy only for the node tests
+    local_graph = LocalGraph(NODE_TEST_DOMAIN_ID, force_localhost=True)
+    try:
+        yield local_graph
+    finally:
+        local_graph.close()
+
+
+def start_node(graph: Any, parameters: dict[str, Any] | None = None) -> Any:
+    """A ``SpringBalanceNode`` with parameter overrides, spun by ``graph``."""
+    from rclpy.parameter import Parameter
+
+    from spring_balance_ros.node.node import SpringBalanceNode
+    overrides = [Parameter(name, value=value) for name, value in (parameters or {}).items()]
+    return graph.add(SpringBalanceNode(context=graph.context, parameter_overrides=overrides))

@@ -2,30 +2,19 @@
 
 from __future__ import annotations
 
-import time
-from typing import Any, Iterator
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-import pytest
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
 from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
 from spring_balance_ros.node.node import SpringBalanceNode
 
-DOMAIN_ID = 63
 JOINTS = ('joint1', 'joint2', 'joint3')
 PERIOD_S = 0.1
 STALE_TIMEOUT_S = 0.3
-
-
-@pytest.fixture
-def graph() -> Iterator[LocalGraph]:
-    local_graph = LocalGraph(DOMAIN_ID, force_localhost=True)
-    try:
-        yield local_graph
-    finally:
-        local_graph.close()
+REPORT_WAIT_STEPS = 3000  # of about 10 ms: a generous bound, not a timing requirement
 
 
 class Rig:
@@ -43,14 +32,19 @@ class Rig:
         assert graph.spin_until(lambda: self.publisher.get_subscription_count() > 0)
 
     def status_while_publishing(self, q: tuple[float, ...] = (0.2, 0.3, 0.4),
-                                duration_s: float = 0.35) -> DiagnosticStatus:
-        """Publish at 100 Hz for ``duration_s``; return the last status received meanwhile."""
+                                reports: int = 2) -> DiagnosticStatus:
+        """Publish about every 10 ms until ``reports`` more reports came; return the last.
+
+        The first report may cover a period that began before the publishing; the later ones
+        cover publishing only.
+        """
         self.diagnostics.clear()
-        deadline = time.monotonic() + duration_s
-        while time.monotonic() < deadline:
+        for _ in range(REPORT_WAIT_STEPS):
+            if len(self.diagnostics.messages) >= reports:
+                break
             self.publisher.publish(joint_state_message(JOINTS, q))
             self.graph.spin_for(0.01)
-        assert self.diagnostics.last is not None
+        assert len(self.diagnostics.messages) >= reports, 'no diagnostics report came'
         return self.diagnostics.last.status[0]
 
 
@@ -107,15 +101,17 @@ def test_stale_before_and_after_joint_states(graph: LocalGraph) -> None:
     assert 'no joint_states received yet' in first.message
     assert rig.status_while_publishing().level == DiagnosticStatus.OK
     rig.diagnostics.clear()
-    rig.graph.spin_for(STALE_TIMEOUT_S + 2 * PERIOD_S)
+    assert rig.graph.spin_until(
+        lambda: rig.diagnostics.last is not None
+        and rig.diagnostics.last.status[0].level == DiagnosticStatus.STALE, timeout_s=30.0)
     status = rig.diagnostics.last.status[0]
-    assert status.level == DiagnosticStatus.STALE
     assert 'no joint_states for' in status.message
+    age = float(values(status)['last joint_states [s ago]'])
+    assert age > STALE_TIMEOUT_S
 
 
-def test_reports_come_at_the_configured_period(graph: LocalGraph) -> None:
+def test_reports_come_from_a_timer_with_the_configured_period(graph: LocalGraph) -> None:
     rig = Rig(graph)
-    rig.graph.spin_for(0.05)
-    rig.diagnostics.clear()
-    rig.graph.spin_for(1.0)
-    assert 7 <= len(rig.diagnostics.messages) <= 12
+    timers = [timer for timer in rig.node.timers if timer.callback is not None]
+    assert [timer.timer_period_ns for timer in timers] == [int(PERIOD_S * 1e9)]
+    assert rig.graph.spin_until(lambda: len(rig.diagnostics.messages) >= 3, timeout_s=30.0)

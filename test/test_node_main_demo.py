@@ -8,21 +8,18 @@ from pathlib import Path
 import signal
 import subprocess
 import sys
-from typing import Iterator
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
 from sensor_msgs.msg import JointState
 
+from conftest import NODE_TEST_DOMAIN_ID
 from spring_balance_ros.cli import main as cli_main
 from spring_balance_ros.core import load_config
 from spring_balance_ros.node.graph import joint_state_message, LocalGraph
 from spring_balance_ros.node.node import default_config_path, SpringBalanceNode
 
-NODE_DOMAIN_ID = 64
-EVENTS_DOMAIN_ID = 65
-DEMO_DOMAIN_ID = 66
 REPOSITORY = Path(__file__).resolve().parent.parent
 
 
@@ -40,22 +37,14 @@ def node_environment(domain_id: int) -> dict[str, str]:
     return environment
 
 
-@pytest.fixture
-def graph() -> Iterator[LocalGraph]:
-    local_graph = LocalGraph(NODE_DOMAIN_ID, force_localhost=True)
-    try:
-        yield local_graph
-    finally:
-        local_graph.close()
-
-
 @pytest.mark.parametrize('executor', ['events', 'single'])
-def test_node_process_runs_and_exits_cleanly_on_ctrl_c(graph: LocalGraph, executor: str) -> None:
+def test_node_process_runs_and_exits_cleanly_on_ctrl_c(graph: LocalGraph,
+                                                       executor: str) -> None:
     diagnostics = graph.echo(DiagnosticArray, '/diagnostics')
     process = subprocess.Popen(
         node_command('--executor', executor, '--ros-args', '-p', 'diagnostics.period:=0.1'),
-        env=node_environment(NODE_DOMAIN_ID), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-        text=True)
+        env=node_environment(NODE_TEST_DOMAIN_ID), stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True)
     try:
         assert graph.spin_until(lambda: diagnostics.last is not None, timeout_s=15.0)
         assert diagnostics.last.status[0].name == 'spring_balance: balance'
@@ -76,8 +65,9 @@ def test_node_process_runs_and_exits_cleanly_on_ctrl_c(graph: LocalGraph, execut
 ])
 def test_node_process_refuses_bad_input_with_one_line(arguments: list[str],
                                                       message: str) -> None:
-    completed = subprocess.run(node_command(*arguments), env=node_environment(NODE_DOMAIN_ID),
-                               capture_output=True, text=True, timeout=30.0)
+    completed = subprocess.run(node_command(*arguments),
+                               env=node_environment(NODE_TEST_DOMAIN_ID), capture_output=True,
+                               text=True, timeout=30.0)
     assert completed.returncode == 2
     assert message in completed.stderr
     assert 'Traceback' not in completed.stderr
@@ -85,7 +75,7 @@ def test_node_process_refuses_bad_input_with_one_line(arguments: list[str],
 
 def test_events_executor_graph_gives_the_same_outputs() -> None:
     model = load_config(default_config_path()).build_model()
-    with LocalGraph(EVENTS_DOMAIN_ID, executor='events', force_localhost=True) as graph:
+    with LocalGraph(NODE_TEST_DOMAIN_ID, executor='events', force_localhost=True) as graph:
         graph.add(SpringBalanceNode(context=graph.context))
         residual = graph.echo(JointState, '/spring_balance/residual_torque')
         publisher = graph.helper.create_publisher(JointState, 'joint_states', 10)
@@ -100,13 +90,13 @@ def test_events_executor_graph_gives_the_same_outputs() -> None:
 def test_demo_runs_and_summarises(monkeypatch: pytest.MonkeyPatch,
                                   capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setattr(cli_main, 'SUBCOMMAND_MODULES', ('spring_balance_ros.cli.demo',))
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(DEMO_DOMAIN_ID))
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(NODE_TEST_DOMAIN_ID))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     code = cli_main.main(['demo', '--duration', '1.0', '--rate', '100', '--json'])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     result = json.loads(captured.out)
-    assert result['domain_id'] == DEMO_DOMAIN_ID
+    assert result['domain_id'] == NODE_TEST_DOMAIN_ID
     assert result['messages_sent'] >= 80
     assert result['messages_received']['residual_torque'] >= result['messages_sent'] - 2
     assert result['node_messages_dropped'] == 0
@@ -127,7 +117,7 @@ def test_demo_runs_and_summarises(monkeypatch: pytest.MonkeyPatch,
 def test_demo_refuses_bad_input(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
                                 capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setattr(cli_main, 'SUBCOMMAND_MODULES', ('spring_balance_ros.cli.demo',))
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(DEMO_DOMAIN_ID))
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(NODE_TEST_DOMAIN_ID))
     assert cli_main.main(['demo', '--duration', '0']) == 2
     missing = tmp_path / 'missing.yaml'
     assert cli_main.main(['demo', '--config', str(missing)]) == 2

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,11 +14,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 import yaml
 
+from conftest import start_node
 from spring_balance_ros.core import load_config, Payload
 from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
-from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
+from spring_balance_ros.node.node import default_config_path, LATCHED_QOS
 
-DOMAIN_ID = 62
 TOLERANCE = 1e-9
 JOINTS = ('joint1', 'joint2', 'joint3')
 Q = np.array([0.3, -0.6, 0.9])
@@ -27,15 +27,6 @@ WRONG_ROBOT = ('<robot name="other"><link name="base"/><link name="arm"/>'
                '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
                '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/>'
                '</joint></robot>')
-
-
-@pytest.fixture
-def graph() -> Iterator[LocalGraph]:
-    local_graph = LocalGraph(DOMAIN_ID, force_localhost=True)
-    try:
-        yield local_graph
-    finally:
-        local_graph.close()
 
 
 @pytest.fixture(scope='module')
@@ -53,12 +44,6 @@ def config_without_urdf(tmp_path: Path) -> Path:
     path = tmp_path / 'no_urdf.yaml'
     path.write_text(yaml.safe_dump(raw))
     return path
-
-
-def start_node(graph: LocalGraph, parameters: dict[str, Any] | None = None
-               ) -> SpringBalanceNode:
-    overrides = [Parameter(name, value=value) for name, value in (parameters or {}).items()]
-    return graph.add(SpringBalanceNode(context=graph.context, parameter_overrides=overrides))
 
 
 def residual_after(graph: LocalGraph, residual: Echo[JointState], publisher: Any,

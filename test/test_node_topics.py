@@ -1,28 +1,28 @@
 """The node on a real in-process rclpy graph: outputs, stamps, merging, QoS, bad messages.
 
-Every test has its own context on domain ``DOMAIN_ID`` (localhost discovery only) and shuts it
-down; the node and the test's publishers and subscribers share one executor.
+Every test has its own context (conftest's ``graph``: localhost discovery only, domain
+``NODE_TEST_DOMAIN_ID``) and shuts it down; the node and the test's publishers and subscribers
+share one executor.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Any, Iterator
+from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
+from conftest import start_node
 from spring_balance_ros.core import load_config, springs_to_yaml
 from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
 from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
 
-DOMAIN_ID = 61
 TOLERANCE = 1e-9
 JOINTS = ('joint1', 'joint2', 'joint3')
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -32,21 +32,6 @@ BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 @pytest.fixture(scope='module')
 def reference_model() -> Any:
     return load_config(default_config_path()).build_model()
-
-
-@pytest.fixture
-def graph() -> Iterator[LocalGraph]:
-    local_graph = LocalGraph(DOMAIN_ID, force_localhost=True)
-    try:
-        yield local_graph
-    finally:
-        local_graph.close()
-
-
-def start_node(graph: LocalGraph, parameters: dict[str, Any] | None = None
-               ) -> SpringBalanceNode:
-    overrides = [Parameter(name, value=value) for name, value in (parameters or {}).items()]
-    return graph.add(SpringBalanceNode(context=graph.context, parameter_overrides=overrides))
 
 
 class Outputs:
@@ -189,6 +174,16 @@ def test_effort_command_in_the_configured_joint_order(graph: LocalGraph,
     assert command.last.layout.dim[0].size == 3
     assert node.publish_diagnostics().level == 1  # the unknown joint is a warning
     assert 'gripper' in node.last_report.message
+
+
+def test_effort_command_is_off_by_default(graph: LocalGraph) -> None:
+    node = start_node(graph)
+    assert node.get_parameter('effort_command.enabled').value is False
+    assert graph.helper.count_publishers('/spring_balance/effort_command') == 0
+    outputs = Outputs(graph)
+    outputs.send(joint_state_message(JOINTS, [0.1, 0.2, 0.3]))  # the outputs are there
+    assert graph.helper.count_publishers('/spring_balance/residual_torque') == 1
+    assert graph.helper.count_publishers('/spring_balance/effort_command') == 0
 
 
 def test_attachments_are_latched(graph: LocalGraph) -> None:

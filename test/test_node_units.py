@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from spring_balance_ros.core import Payload
-from spring_balance_ros.node import diagnostics
+from spring_balance_ros.node import diagnostics, messages
 from spring_balance_ros.node.diagnostics import (
     balance_report, BalanceStatistics, ModelSummary, residual_thresholds)
 from spring_balance_ros.node.joint_state_merger import JointStateMerger, REJECTION_REASONS
@@ -164,7 +164,7 @@ def test_report_counts_drops_by_reason_and_errors_when_everything_is_dropped() -
 def _settings(**changes: object) -> NodeSettings:
     values: dict[str, object] = {
         'payload_link': 'link4', 'payload_mass': 1.0, 'payload_com': (0.1, 0.0, 0.0),
-        'evaluate_every': 1, 'max_entries': 512, 'diagnostics_period_s': 1.0,
+        'auto_retune': False, 'evaluate_every': 1, 'max_entries': 512, 'diagnostics_period_s': 1.0,
         'stale_timeout_s': 1.0, 'warn_fraction': 0.05, 'error_fraction': 0.2,
         'warn_absolute': (0.0,), 'error_absolute': (0.0,), 'effort_command_enabled': False,
         'effort_command_joints': None}
@@ -189,3 +189,30 @@ def test_payload_validation_reasons(changes: dict[str, object], message: str) ->
 def test_payload_validation_accepts_good_values() -> None:
     assert validate_payload(_settings(), ('link4',)) == Payload('link4', 1.0, (0.1, 0.0, 0.0))
     assert validate_payload(_settings(payload_link='', payload_mass=0.0), ('link4',)) is None
+
+
+# -- serialised messages -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize('names', [JOINTS, ('a',), ('ab', 'cde', 'fghij', 'k'), ()])
+@pytest.mark.parametrize('frame_id', ['', 'b', 'base_link', 'wrist_ü'])
+def test_joint_state_encoder_bytes_deserialise_to_the_typed_message(
+        names: tuple[str, ...], frame_id: str) -> None:
+    from builtin_interfaces.msg import Time
+    from rclpy.serialization import deserialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Header
+
+    header = Header(frame_id=frame_id, stamp=Time(sec=-5, nanosec=123_456_789))
+    values = np.random.default_rng(len(names)).normal(size=len(names))
+    expected = JointState(header=header, name=list(names), effort=array('d', values.tobytes()))
+    encoded = messages.JointStateEncoder(names).encode(header, values)
+    assert deserialize_message(encoded, JointState) == expected
+
+
+def test_float64_bytes_deserialise_to_the_typed_message() -> None:
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64
+
+    for value in (0.0, -1.25, 0.53891234, math.inf):
+        assert deserialize_message(messages.float64_cdr(value), Float64) == Float64(data=value)

@@ -329,6 +329,8 @@ class ModelSummary:
         Model joints no message has named yet.
     evaluate_every
         The ``evaluate_every`` parameter (for the message when nothing was evaluated).
+    last_retune
+        The outcome of the latest ``~/retune`` (or automatic re-tune), ``'none'`` before one.
     """
 
     joint_names: tuple[str, ...]
@@ -339,6 +341,7 @@ class ModelSummary:
     split_excluded: Mapping[str, str]
     missing_joints: tuple[str, ...] = ()
     evaluate_every: int = 1
+    last_retune: str = 'none'
 
 
 @dataclass(frozen=True)
@@ -502,6 +505,7 @@ def _key_values(window: StatisticsWindow, model: ModelSummary | None,
         values.append(('mean system efficiency', _number(window.mean_system_efficiency)))
         values.append(('payload', model.payload))
         values.append(('springs in use', ', '.join(model.springs) or 'none'))
+        values.append(('last re-tune', model.last_retune))
         if model.split_excluded:
             values.append(('springs left out of the split', '; '.join(
                 f'{name}: {reason}' for name, reason in model.split_excluded.items())))

@@ -4,7 +4,7 @@
 
     ros2 run spring_balance_ros spring_balance_node --ros-args -p config_file:=arm.yaml
     spring_balance_node --ros-args -p config_file:=arm.yaml      # a venv without ros2
-    spring_balance_node --executor single --ros-args ...          # SingleThreadedExecutor
+    spring_balance_node --executor events --ros-args ...          # EventsExecutor
 
 Exits 0 on Ctrl-C or an external shutdown, 2 with a one-line reason on stderr when the config,
 the robot description or a parameter cannot be used (or on a bad option).
@@ -23,7 +23,7 @@ from rclpy.utilities import remove_ros_args
 
 from spring_balance_ros.core import SpringBalanceError
 from spring_balance_ros.node.executors import (
-    DEFAULT_EXECUTOR, EXECUTORS, make_executor, spin_until_shutdown)
+    DEFAULT_EXECUTOR, EXECUTORS, make_executor, runs_coroutine_callbacks, spin_until_shutdown)
 from spring_balance_ros.node.node import SpringBalanceNode
 
 EXIT_OK = 0
@@ -57,7 +57,8 @@ def main(args: Sequence[str] | None = None) -> int:
     node = None
     executor = make_executor(options.executor, context=context)
     try:
-        node = SpringBalanceNode(context=context)
+        node = SpringBalanceNode(context=context,
+                                 coroutine_services=runs_coroutine_callbacks(executor))
         executor.add_node(node)
         spin_until_shutdown(executor, context)
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,13 +1,18 @@
 """Core results as ROS messages: torque JointStates, the effort command, attachments, diagnostics.
 
-The torque messages are built once per model (names set once) and only their header and effort
-are replaced per evaluation: publishing serialises the message at once, so reusing it is safe
-and keeps the hot path to two attribute assignments per topic.
+On the hot path the torque JointStates and the system efficiency are published as serialised
+CDR bytes (``JointStateEncoder``, ``float64_cdr``): rclpy's conversion of a typed message
+re-encodes the constant joint names on every publish and costs about twice as much as publishing
+bytes. The JointState bytes of one evaluation share everything but ``effort``: the header and
+the names are encoded once per message (the names once per model and ``frame_id``).
+``fill_joint_state`` and ``float64`` build the same messages typed, for tools and tests.
 """
 
 from __future__ import annotations
 
 from array import array
+import struct
+import sys
 from typing import Sequence
 
 from builtin_interfaces.msg import Time
@@ -47,6 +52,86 @@ def evaluation_joint_state(joint_names: Sequence[str], header: Header,
 
 def float64(value: float) -> Float64:
     return Float64(data=float(value))
+
+
+#: CDR encapsulation header of little-endian plain CDR (what rmw_fastrtps_cpp publishes).
+CDR_LITTLE_ENDIAN = b'\x00\x01\x00\x00'
+_STAMP = struct.Struct('<iI')
+_UINT32 = struct.Struct('<I')
+_DOUBLE = struct.Struct('<d')
+_FRAME_ID_CACHE_SIZE = 16
+
+
+def _cdr_string(text: str, offset: int) -> bytes:
+    """A CDR string (uint32 length with the NUL, the bytes, the NUL) aligned at ``offset``."""
+    encoded = text.encode('utf-8') + b'\x00'
+    return _cdr_padding(offset, 4) + _UINT32.pack(len(encoded)) + encoded
+
+
+def _cdr_padding(offset: int, alignment: int) -> bytes:
+    return b'\x00' * (-offset % alignment)
+
+
+def float64_cdr(value: float) -> bytes:
+    """A serialised std_msgs/Float64 (``publisher.publish`` accepts it as is)."""
+    return CDR_LITTLE_ENDIAN + _DOUBLE.pack(value)
+
+
+class JointStateEncoder:
+    """Serialised sensor_msgs/JointState with fixed names, empty position and velocity.
+
+    Parameters
+    ----------
+    joint_names
+        ``name`` of every message (the model joints in model order).
+
+    Examples
+    --------
+    ::
+
+        encoder = JointStateEncoder(model.joint_names)
+        prefix = encoder.prefix(input_message.header)
+        publisher.publish(prefix + evaluation.residual_torque.tobytes())
+    """
+
+    def __init__(self, joint_names: Sequence[str]) -> None:
+        if sys.byteorder != 'little':  # tobytes() of the values is native
+            raise RuntimeError('JointStateEncoder writes little-endian CDR on little-endian '
+                               'hosts only')
+        self.joint_names = tuple(joint_names)
+        self.count = len(self.joint_names)
+        self._middles: dict[str, bytes] = {}
+
+    def _middle(self, frame_id: str) -> bytes:
+        """Everything between the stamp and the effort values, for one ``frame_id``."""
+        parts = [_cdr_string(frame_id, 8)]
+        offset = 8 + len(parts[0])
+        parts.append(_cdr_padding(offset, 4) + _UINT32.pack(self.count))
+        offset += len(parts[-1])
+        for name in self.joint_names:
+            parts.append(_cdr_string(name, offset))
+            offset += len(parts[-1])
+        # position and velocity: empty sequences; effort: count, then doubles aligned at 8.
+        tail = _cdr_padding(offset, 4) + _UINT32.pack(0) + _UINT32.pack(0) + _UINT32.pack(
+            self.count)
+        offset += len(tail)
+        parts.append(tail + _cdr_padding(offset, 8) if self.count else tail)
+        return b''.join(parts)
+
+    def prefix(self, header: Header) -> bytes:
+        """The bytes before the effort values: encapsulation, ``header`` and the names."""
+        frame_id = header.frame_id
+        middle = self._middles.get(frame_id)
+        if middle is None:
+            if len(self._middles) >= _FRAME_ID_CACHE_SIZE:
+                self._middles.clear()
+            middle = self._middles[frame_id] = self._middle(frame_id)
+        stamp = header.stamp
+        return CDR_LITTLE_ENDIAN + _STAMP.pack(stamp.sec, stamp.nanosec) + middle
+
+    def encode(self, header: Header, values: np.ndarray) -> bytes:
+        """One serialised message carrying ``values`` (``(n,)`` float64) in ``effort``."""
+        return self.prefix(header) + np.ascontiguousarray(values, dtype=np.float64).tobytes()
 
 
 class EffortCommandLayout:

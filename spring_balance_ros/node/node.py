@@ -12,7 +12,10 @@ the node name ``spring_balance``):
   ``~/counter_torque``, ``~/joint_efficiency`` (sensor_msgs/JointState, value in ``effort``,
   header copied from the input), ``~/system_efficiency`` (std_msgs/Float64), optionally
   ``~/effort_command`` (std_msgs/Float64MultiArray), ``~/attachments`` (std_msgs/String,
-  transient local) and ``/diagnostics``.
+  transient local) and ``/diagnostics``;
+- serves ``~/retune`` (std_srvs/Trigger): re-tunes the springs' adjustable parameters for the
+  current ``payload.*`` parameters in a worker thread, then swaps the model between two messages
+  and republishes ``~/attachments``; ``auto_retune`` does the same on every payload change.
 
 Every callback catches every exception (counted as ``callback errors`` in diagnostics), so no
 bad input can stop the executor. The model is held in one ``ActiveModel`` that is replaced as a
@@ -25,16 +28,19 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 import sys
 import time
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
+from std_srvs.srv import Trigger
 
 from spring_balance_ros import resources
 from spring_balance_ros.core import (
@@ -46,8 +52,9 @@ from spring_balance_ros.node.diagnostics import (
     ResidualThresholds)
 from spring_balance_ros.node.joint_state_merger import JointStateMerger, Rejection
 from spring_balance_ros.node.messages import (
-    attachments_message, diagnostic_array, EffortCommandLayout, fill_joint_state, float64,
-    joint_state_template, SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
+    attachments_message, diagnostic_array, EffortCommandLayout, float64_cdr, JointStateEncoder,
+    SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
+from spring_balance_ros.node.retuning import retune_springs, RetuneOutcome, run_in_thread
 from spring_balance_ros.node.throttle import ReasonThrottle
 
 NODE_NAME = 'spring_balance'
@@ -56,12 +63,15 @@ ROBOT_DESCRIPTION_TOPIC = 'robot_description'
 DIAGNOSTICS_TOPIC = '/diagnostics'
 ATTACHMENTS_TOPIC = '~/attachments'
 EFFORT_COMMAND_TOPIC = '~/effort_command'
+RETUNE_SERVICE = '~/retune'
 
 #: joint_states: best effort receives reliable and best-effort publishers alike; 100 messages
 #: of history bridge 100 ms of executor hiccups at 1 kHz.
 JOINT_STATES_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE)
+#: Queued joint_states taken by one callback after its own message (see ``_on_joint_state``).
+JOINT_STATES_DRAIN_LIMIT = 32
 #: robot_description and ~/attachments: latched, as robot_state_publisher does.
 LATCHED_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -70,6 +80,8 @@ LATCHED_QOS = QoSProfile(
 OUTPUT_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.VOLATILE)
+#: No default QoS event handlers on the output publishers (see ``_output_publisher``).
+QUIET_PUBLISHER_EVENTS = PublisherEventCallbacks(use_default_callbacks=False)
 
 _CALLBACK_ERROR = 'callback_error'
 _THRESHOLD_FALLBACK = 'using the fraction-based thresholds'
@@ -105,6 +117,15 @@ def payload_text(payload: Payload | None) -> str:
 
 
 @dataclass(frozen=True)
+class RetuneJob:
+    """What one re-tune works on: the model in use, the payload and the workspace."""
+
+    model: BalanceModel
+    payload: Payload | None
+    workspace_deg: Mapping[str, tuple[float, float]]
+
+
+@dataclass(frozen=True)
 class ActiveModel:
     """The model in use and everything derived from it; replaced as a whole.
 
@@ -116,8 +137,10 @@ class ActiveModel:
         Where its robot came from.
     merger
         Merged joint positions for its joints.
+    encoder
+        Serialises the torque JointStates (names of this model).
     torque_outputs
-        ``(publisher, evaluation field, reused message)`` per torque topic.
+        ``(publisher, evaluation field)`` per torque topic.
     effort_command
         The effort command layout, or None when ``effort_command.enabled`` is false.
     thresholds
@@ -132,7 +155,8 @@ class ActiveModel:
     model: BalanceModel
     source: str
     merger: JointStateMerger
-    torque_outputs: tuple[tuple[Any, str, JointState], ...]
+    encoder: JointStateEncoder
+    torque_outputs: tuple[tuple[Any, str], ...]
     effort_command: EffortCommandLayout | None
     thresholds: ResidualThresholds
     summary: ModelSummary
@@ -148,6 +172,11 @@ class SpringBalanceNode(Node):
 
     Parameters
     ----------
+    coroutine_services
+        Serve ``~/retune`` with a coroutine (the re-tune runs in a worker thread while joint
+        states go on being evaluated): rclpy's Python executors support it. False for the
+        ``EventsExecutor``, which cannot run coroutine service callbacks: the re-tune then
+        blocks the executor while it runs.
     node_options
         Passed to ``rclpy.node.Node`` (``context``, ``namespace``, ``parameter_overrides``,
         ``cli_args``, ...).
@@ -160,8 +189,9 @@ class SpringBalanceNode(Node):
         A parameter override outside its descriptor's range or of the wrong type.
     """
 
-    def __init__(self, **node_options: Any) -> None:
+    def __init__(self, *, coroutine_services: bool = True, **node_options: Any) -> None:
         super().__init__(NODE_NAME, **node_options)
+        self._coroutine_services = coroutine_services
         try:
             self._start()
         except BaseException:
@@ -179,6 +209,10 @@ class SpringBalanceNode(Node):
         self._complete_count = 0
         self.last_evaluation: Evaluation | None = None
         self.last_report: BalanceReport | None = None
+        self.last_retune: RetuneOutcome | None = None
+        self._retune_running = False
+        self._retune_requested = False
+        self._auto_retune_failure: str | None = None
 
         config_file = params.declare_config_file(self) or str(default_config_path())
         self.config: BalanceConfig = load_config(config_file)
@@ -188,18 +222,16 @@ class SpringBalanceNode(Node):
         except ValueError as err:
             raise ConfigError(f'parameters: {err}') from err
 
-        self._torque_publishers = {field: self.create_publisher(JointState, f'~/{field}',
-                                                                OUTPUT_QOS)
+        self._torque_publishers = {field: self._output_publisher(JointState, f'~/{field}')
                                    for field in TORQUE_FIELDS}
-        self._efficiency_publisher = self.create_publisher(
-            Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}', OUTPUT_QOS)
+        self._efficiency_publisher = self._output_publisher(
+            Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}')
         self._effort_publisher = (
-            self.create_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC, OUTPUT_QOS)
+            self._output_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC)
             if self._settings.effort_command_enabled else None)
         self._attachments_publisher = self.create_publisher(
-            String, ATTACHMENTS_TOPIC, LATCHED_QOS)
-        self._diagnostics_publisher = self.create_publisher(
-            DiagnosticArray, DIAGNOSTICS_TOPIC, OUTPUT_QOS)
+            String, ATTACHMENTS_TOPIC, LATCHED_QOS, event_callbacks=QUIET_PUBLISHER_EVENTS)
+        self._diagnostics_publisher = self._output_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC)
 
         description = str(self.get_parameter(params.ROBOT_DESCRIPTION).value)
         self._description_subscription = None
@@ -223,7 +255,21 @@ class SpringBalanceNode(Node):
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self._diagnostics_timer = self.create_timer(
             self._settings.diagnostics_period_s, self._on_diagnostics_timer)
+        self._retune_service = self.create_service(
+            Trigger, RETUNE_SERVICE,
+            self._on_retune if self._coroutine_services else self._on_retune_blocking)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+
+    def _output_publisher(self, message_type: type, topic: str) -> Any:
+        """A volatile output publisher without QoS event handlers.
+
+        rclpy gives every publisher two default event handlers (incompatible QoS and type
+        warnings); each is a waitable that the executor adds to its wait set on every spin, about
+        a third of the executor's work per message with nine publishers. The subscriber side of
+        a mismatch still logs the warning.
+        """
+        return self.create_publisher(message_type, topic, OUTPUT_QOS,
+                                     event_callbacks=QUIET_PUBLISHER_EVENTS)
 
     def _build_model(self, urdf_xml: str | None, source: str | None,
                      payload: Payload | None) -> BalanceModel:
@@ -296,11 +342,11 @@ class SpringBalanceNode(Node):
             springs=model.spring_names,
             split_excluded=dict(model.split_excluded),
         )
-        torque_outputs = tuple((self._torque_publishers[field], field,
-                                joint_state_template(model.joint_names))
+        torque_outputs = tuple((self._torque_publishers[field], field)
                                for field in TORQUE_FIELDS)
         self._statistics.set_joint_count(len(model.joint_names), time.monotonic())
-        self._active = ActiveModel(model, source, merger, torque_outputs, effort_command,
+        self._active = ActiveModel(model, source, merger, JointStateEncoder(model.joint_names),
+                                   torque_outputs, effort_command,
                                    thresholds, summary, tuple(warnings))
         for warning in warnings:
             self.get_logger().warning(warning)
@@ -329,6 +375,25 @@ class SpringBalanceNode(Node):
     # -- callbacks --------------------------------------------------------------------------
 
     def _on_joint_state(self, message: JointState) -> None:
+        """The joint_states callback: this message, then those already queued behind it.
+
+        Taking the queued messages here (at most ``JOINT_STATES_DRAIN_LIMIT``, so that timers
+        and services still get their turn) spares the executor's per-message overhead after a
+        stall, so the node catches up instead of overflowing the subscription's history.
+        """
+        self._process_joint_state(message)
+        try:
+            subscription = self._joint_state_subscription
+            with subscription.handle:
+                for _ in range(JOINT_STATES_DRAIN_LIMIT):
+                    taken = subscription.handle.take_message(JointState, False)
+                    if taken is None:
+                        return
+                    self._process_joint_state(taken[0])
+        except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
+            self._callback_failed('joint_states', err)
+
+    def _process_joint_state(self, message: JointState) -> None:
         """The hot path: merge, evaluate, publish, fold into the statistics."""
         statistics = self._statistics
         try:
@@ -350,11 +415,12 @@ class SpringBalanceNode(Node):
                 statistics.record_skipped()
                 return
             evaluation = active.model.evaluate(merger.positions)
-            header = message.header
-            for publisher, field, template in active.torque_outputs:
-                publisher.publish(fill_joint_state(template, header, getattr(evaluation, field)))
+            prefix = active.encoder.prefix(message.header)
+            for publisher, field in active.torque_outputs:
+                publisher.publish(prefix + np.asarray(getattr(evaluation, field),
+                                                      dtype=np.float64).tobytes())
             efficiency = float(evaluation.system_efficiency)
-            self._efficiency_publisher.publish(float64(efficiency))
+            self._efficiency_publisher.publish(float64_cdr(efficiency))
             if active.effort_command is not None and self._effort_publisher is not None:
                 self._effort_publisher.publish(
                     active.effort_command.fill(evaluation.residual_torque))
@@ -421,12 +487,125 @@ class SpringBalanceNode(Node):
         summary = None
         if active is not None:
             summary = replace(active.summary, missing_joints=active.merger.missing_joints,
-                              evaluate_every=self._settings.evaluate_every)
+                              evaluate_every=self._settings.evaluate_every,
+                              last_retune=self._retune_text())
+        warnings = () if active is None else active.warnings
+        if self._auto_retune_failure:
+            warnings += (f'auto_retune failed, springs unchanged: {self._auto_retune_failure}',)
         return balance_report(
             window, model=summary, thresholds=None if active is None else active.thresholds,
             stale_timeout_s=self._settings.stale_timeout_s,
-            description_error=self._description_error,
-            warnings=() if active is None else active.warnings)
+            description_error=self._description_error, warnings=warnings)
+
+    def _retune_text(self) -> str:
+        outcome = self.last_retune
+        if outcome is None:
+            return 'none'
+        return ('' if outcome.success else 'failed: ') + outcome.message
+
+    # -- re-tuning --------------------------------------------------------------------------
+
+    async def _on_retune(self, request: Trigger.Request, response: Trigger.Response
+                         ) -> Trigger.Response:
+        """``~/retune``: re-tune for the current payload in a worker thread; answer the summary."""
+        try:
+            outcome = await self._retune()
+        except Exception as err:  # noqa: BLE001 -- the service answers, whatever happens
+            outcome = self._retune_failed(err)
+        response.success = outcome.success
+        response.message = outcome.message
+        return response
+
+    def _on_retune_blocking(self, request: Trigger.Request, response: Trigger.Response
+                            ) -> Trigger.Response:
+        """``~/retune`` for executors without coroutine service callbacks (EventsExecutor).
+
+        The re-tune runs on the executor thread (about 0.1-0.2 s for the default arm); joint
+        states wait in the subscription's history meanwhile.
+        """
+        try:
+            job = self._retune_job()
+            outcome = job if isinstance(job, RetuneOutcome) else self._finish_retune(
+                job, retune_springs(job.model, job.payload, job.workspace_deg))
+        except Exception as err:  # noqa: BLE001
+            outcome = self._retune_failed(err)
+        response.success = outcome.success
+        response.message = outcome.message
+        return response
+
+    def _retune_failed(self, err: Exception) -> RetuneOutcome:
+        self._callback_failed('retune', err)
+        return RetuneOutcome(False, f'internal error: {type(err).__name__}: {err}')
+
+    async def _retune(self) -> RetuneOutcome:
+        """Re-tune in a worker thread; swap the springs here (the executor thread) on success.
+
+        The springs stay as they are when the re-tune is infeasible, when another one is
+        running, or when the payload or the model changed while it ran.
+        """
+        job = self._retune_job()
+        if isinstance(job, RetuneOutcome):
+            return job
+        self._retune_running = True
+        try:
+            outcome: RetuneOutcome = await run_in_thread(
+                lambda: retune_springs(job.model, job.payload, job.workspace_deg),
+                self.executor)
+        finally:
+            self._retune_running = False
+            if self._retune_requested and self.executor is not None:
+                self.executor.create_task(self._auto_retune)
+        return self._finish_retune(job, outcome)
+
+    def _retune_job(self) -> RetuneJob | RetuneOutcome:
+        """What to re-tune now, or why nothing can be."""
+        active = self._active
+        if active is None:
+            return RetuneOutcome(False, 'no model yet (waiting for robot_description); nothing '
+                                        'to re-tune')
+        if self._retune_running:
+            return RetuneOutcome(False, 'a re-tune is already running; call again when it ends')
+        return RetuneJob(active.model, self._payload, self.config.workspace_deg)
+
+    def _finish_retune(self, job: RetuneJob, outcome: RetuneOutcome) -> RetuneOutcome:
+        """Swap in the re-tuned springs if the model and payload are still those of ``job``."""
+        current = self._active
+        if outcome.model is not None and (current is None or current.model is not job.model
+                                          or self._payload != job.payload):
+            outcome = RetuneOutcome(
+                False, 'the payload or the model changed while re-tuning; springs unchanged, '
+                       'call ~/retune again', None, outcome.result)
+        if outcome.model is not None:
+            self.config = self.config.with_springs(outcome.model.springs)
+            self.replace_model(outcome.model)
+            self._auto_retune_failure = None
+            self.get_logger().info(outcome.message)
+        else:
+            self.get_logger().warning(f're-tune failed: {outcome.message}')
+        self.last_retune = outcome
+        return outcome
+
+    def _request_auto_retune(self) -> None:
+        """Re-tune soon (on the executor); once more after a running one if it is running."""
+        executor = self.executor
+        if executor is None:
+            self.get_logger().warning('auto_retune: the node is not spun yet; not re-tuned')
+            return
+        self._retune_requested = True
+        if not self._retune_running:
+            executor.create_task(self._auto_retune)
+
+    async def _auto_retune(self) -> None:
+        """One automatic re-tune; a failure shows in diagnostics (WARN) until one succeeds."""
+        try:
+            if self._retune_running or not self._retune_requested:
+                return  # the running re-tune schedules this again when it ends
+            self._retune_requested = False
+            outcome = await self._retune()
+            if not outcome.success and not self._retune_requested:
+                self._auto_retune_failure = outcome.message
+        except Exception as err:  # noqa: BLE001
+            self._callback_failed('auto_retune', err)
 
     # -- parameters -------------------------------------------------------------------------
 
@@ -488,6 +667,7 @@ class SpringBalanceNode(Node):
             except ValueError as err:
                 return str(err)
 
+        payload_changed = payload != self._payload
         self._settings = settings
         self._payload = payload
         if active is not None:
@@ -500,4 +680,6 @@ class SpringBalanceNode(Node):
                 self._description_text = new_description
                 self._description_error = None
             self._install_model(new_model, source or (active.source if active else 'parameters'))
+        if payload_changed and settings.auto_retune and self._active is not None:
+            self._request_auto_retune()
         return None

@@ -27,6 +27,7 @@ PAYLOAD_LINK = 'payload.link'
 PAYLOAD_MASS = 'payload.mass'
 PAYLOAD_COM = 'payload.com'
 PAYLOAD_PARAMETERS = (PAYLOAD_LINK, PAYLOAD_MASS, PAYLOAD_COM)
+AUTO_RETUNE = 'auto_retune'
 EVALUATE_EVERY = 'evaluate_every'
 MAX_ENTRIES = 'joint_states.max_entries'
 DIAGNOSTICS_PERIOD = 'diagnostics.period'
@@ -120,6 +121,8 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
     _spec(PAYLOAD_COM, [0.0, 0.0, 0.0],
           'Payload centre of mass [x, y, z] in m in the payload link frame (default: the '
           "config's).", constraints='3 finite numbers'),
+    _spec(AUTO_RETUNE, False,
+          'Re-tune the springs (as ~/retune does) whenever a payload.* parameter changes.'),
     _spec(EVALUATE_EVERY, 1,
           'Evaluate and publish for every Nth complete joint state (1: every message).',
           integer_range=(1, 100000)),
@@ -160,6 +163,7 @@ class NodeSettings:
     payload_link: str
     payload_mass: float
     payload_com: tuple[float, ...]
+    auto_retune: bool
     evaluate_every: int
     max_entries: int
     diagnostics_period_s: float
@@ -209,6 +213,7 @@ def read_settings(values: Mapping[str, Any]) -> NodeSettings:
         payload_link=str(values[PAYLOAD_LINK]),
         payload_mass=float(values[PAYLOAD_MASS]),
         payload_com=tuple(float(item) for item in com) if com is not None else (),
+        auto_retune=bool(values[AUTO_RETUNE]),
         evaluate_every=int(values[EVALUATE_EVERY]),
         max_entries=int(values[MAX_ENTRIES]),
         diagnostics_period_s=float(values[DIAGNOSTICS_PERIOD]),

@@ -175,9 +175,9 @@ def run_publisher(domain_id: int, rate_hz: float, duration_s: float, reliability
                   ready: Any, go: Any, results: Any) -> None:
     """Publish a workspace sweep at ``rate_hz`` for ``duration_s`` once ``go`` is set."""
     _ros_environment(domain_id)
+    from builtin_interfaces.msg import Time
     import numpy as np
     import rclpy
-    from builtin_interfaces.msg import Time
     from rclpy.context import Context
     from sensor_msgs.msg import JointState
 

@@ -44,8 +44,7 @@ from std_srvs.srv import Trigger
 
 from spring_balance_ros import resources
 from spring_balance_ros.core import (
-    BalanceConfig, BalanceModel, ConfigError, Evaluation, load_config, Payload,
-    SpringBalanceError)
+    BalanceConfig, BalanceModel, ConfigError, Evaluation, load_config, Payload, SpringBalanceError)
 from spring_balance_ros.node import parameters as params
 from spring_balance_ros.node.diagnostics import (
     balance_report, BalanceReport, BalanceStatistics, ModelSummary, residual_thresholds,

@@ -1,0 +1,24 @@
+"""Style: ament_flake8, the ROS 2 linter, over the package, its tests, benchmarks and launch files.
+
+The configuration is the repository's ``.flake8``: ament_flake8's own (99 columns, single quotes,
+Google import order, pydocstyle) with D401 also ignored. ``isort`` with the settings in
+``setup.cfg`` puts imports in the order it checks.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ament_flake8.main import main_with_errors
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+CHECKED = ('spring_balance_ros', 'test', 'bench', 'launch', 'setup.py')
+
+
+@pytest.mark.flake8
+@pytest.mark.linter
+def test_flake8(monkeypatch):
+    monkeypatch.chdir(REPO)
+    rc, errors = main_with_errors(argv=['--config', '.flake8', *CHECKED])
+    assert rc == 0, f'{len(errors)} style errors or warnings:\n' + '\n'.join(errors)

@@ -36,3 +36,17 @@ def test_forbidden_detection_works():
     """The check above can fail: importing rclpy is seen."""
     modules = loaded_modules('import rclpy')
     assert 'rclpy' in modules
+
+
+def test_design_balancers_and_bag_tools_load_no_rclpy():
+    """The tools on the core run on a laptop without ROS: only rosbags (pure Python) for bags."""
+    modules = loaded_modules(
+        'import spring_balance_ros.design.optimise, spring_balance_ros.design.plots\n'
+        'import spring_balance_ros.design.retune, spring_balance_ros.design.solve\n'
+        'import spring_balance_ros.balancers\n'
+        'import spring_balance_ros.bag.parallel, spring_balance_ros.bag.report\n'
+        'import spring_balance_ros.bag.simulate')
+    allowed_for_bags = ('rosbags',)
+    ros = [name for name in modules if name.split('.')[0] in FORBIDDEN_PREFIXES
+           and name.split('.')[0] not in allowed_for_bags]
+    assert 'spring_balance_ros.bag.analysis' in modules and ros == []

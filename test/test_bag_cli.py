@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rosbags.rosbag2 import Reader
+from rosbags.typesys import get_typestore, Stores
 
 from spring_balance_ros.bag.merge import SKIP_REASONS
 from spring_balance_ros.cli import main
 
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 SUMMARY_KEYS = {
     'inputs', 'topic', 'config', 'joints', 'messages', 'evaluated', 'skipped',
     'skipped_examples', 'complete', 'warnings', 'duration_s', 'peak_abs_gravity',
@@ -47,13 +49,28 @@ def test_simulate_writes_a_smooth_recording(tmp_path, capsys, default_model):
     with Reader(tmp_path / 'sim') as bag:
         assert [c.msgtype for c in bag.connections] == ['sensor_msgs/msg/JointState']
         assert bag.message_count == 51
-        stamps = [t for _, t, _ in bag.messages()]
+        records = [(t, TYPESTORE.deserialize_cdr(data, c.msgtype))
+                   for c, t, data in bag.messages()]
+    stamps = np.array([t for t, _ in records])
     assert np.allclose(np.diff(stamps), 4e7)
+    # decoded by rosbags: model joints, positions inside the default workspace, velocities
+    # the derivative of the positions, efforts the residual the springs leave there
+    assert all(list(message.name) == list(default_model.joint_names) for _, message in records)
+    header = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for _, m in records])
+    assert np.all(stamps >= header)
+    q = np.array([message.position for _, message in records])
+    v = np.array([message.velocity for _, message in records])
     ranges = np.radians([[-20, 180], [-140, 140], [-140, 140]])  # the default workspace
+    assert np.all(q > ranges[:, 0]) and np.all(q < ranges[:, 1])
+    t = (header - header[0]) * 1e-9
+    np.testing.assert_allclose(np.gradient(q, t, axis=0)[1:-1], v[1:-1], atol=2e-3)
+    assert np.abs(v).max() > 0.05  # it moves
+    effort = np.array([message.effort for _, message in records])
+    np.testing.assert_allclose(effort, default_model.evaluate_batch(q).residual_torque,
+                               atol=1e-9)
     summary = run_json(capsys, 'bag', str(tmp_path / 'sim'))
     assert summary['evaluated'] == 51
     assert summary['energy']['velocity_source']['differenced'] == 0  # velocities recorded
-    assert ranges.shape == (3, 2)
 
 
 def test_bag_json_summary(recordings, capsys, tmp_path, default_model):

@@ -176,7 +176,10 @@ def test_the_running_node_publishes_what_the_bag_tool_writes(tmp_path, default_m
         assert graph.spin_until(lambda: publisher.get_subscription_count() > 0
                                 and all(graph.helper.count_publishers(output_topic_name(f))
                                         for f in fields))
-        graph.spin_for(0.2)  # let the output subscriptions match
+        topics = {output_topic_name(field) for field in fields}
+        assert graph.spin_until(lambda: sum(  # every output matched to its echo, no sleep
+            output.get_subscription_count() > 0 for output in node.publishers
+            if output.topic_name in topics) == len(topics))
         for data, stamp in zip(raw, log, strict=True):
             try:
                 message = rclpy_serialization.deserialize_message(data, sensor_msgs.JointState)

@@ -87,6 +87,10 @@ def test_sqlite3_takes_the_per_message_path(tmp_path):
         write_messages(writer, connections, log, data)
     with AnyReader([tmp_path / 'bag'], default_typestore=TYPESTORE) as reader:
         assert reader.message_count == 150
+        got = [(c.topic, t, bytes(d)) for c, t, d in reader.messages()]
+    expected = [(topic, stamp, column[k]) for k, stamp in enumerate(log.tolist())
+                for (topic, _), column in zip(TOPICS, data, strict=True)]
+    assert sorted(got) == sorted(expected)
 
 
 def test_mismatched_columns_and_unknown_storage(tmp_path):

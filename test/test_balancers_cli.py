@@ -3,12 +3,30 @@
 from __future__ import annotations
 
 import json
+import math
 
+import numpy as np
 import pytest
 
 from spring_balance_ros.cli import main
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
+
+
+def arm_at_zero(crank: float, ratio: float, angle_deg: float) -> float:
+    """The spring's moment arm about O at theta = 0 (third paper eq. 7-9, by hand)."""
+    radius, alpha = crank * ratio, math.radians(angle_deg)
+    length = math.sqrt(radius ** 2 + crank ** 2 - 2 * radius * crank * math.cos(alpha))
+    return radius * crank * math.sin(alpha) / length
+
+
+def constant_force_mean_error_pct(ratio: float, angle_deg: float, theta: np.ndarray) -> float:
+    """Mean abs e_C% of a constant-force pivot sized exact at theta = 0 (eq. 7-11 by hand)."""
+    alpha = math.radians(angle_deg)
+    arm = ratio * np.sin(alpha - theta) / np.sqrt(1 + ratio ** 2
+                                                  - 2 * ratio * np.cos(alpha - theta))
+    arm0 = ratio * math.sin(alpha) / math.sqrt(1 + ratio ** 2 - 2 * ratio * math.cos(alpha))
+    return float(np.mean(np.abs(arm / arm0 - np.cos(theta))) * 100)
 
 
 @pytest.fixture
@@ -37,7 +55,10 @@ def test_pivot_json_link1(cli):
     assert result['max_abs_error_pct'] >= result['mean_abs_error_pct']
     assert result['stiffness'] == 0.0
     assert result['force'] == pytest.approx(result['preload'])
-    assert result['force'] * result['pivot_radius'] * 0.2 > 1646.4  # b_F(0) < r b
+    assert result['force'] == pytest.approx(1646.4 / arm_at_zero(0.2, 6.0, 86.0), rel=1e-12)
+    assert result['mean_abs_error_pct'] == pytest.approx(
+        constant_force_mean_error_pct(6.0, 86.0, np.radians(np.linspace(-90, 90, 361))),
+        rel=1e-9)
     assert result['samples'] == 361
 
 
@@ -76,7 +97,15 @@ def test_pivot_pneumatic_sized_by_variation(cli):
                    '--pivot-angle', '86', '--spring', 'pneumatic', '--max-variation', '5',
                    '--max-pressure', '2e7')
     assert result['pneumatic']['force_variation_pct'] == pytest.approx(5.0, rel=1e-6)
-    assert result['stiffness'] > 0
+    pneumatic, force = result['pneumatic'], result['force']
+    area, volume = pneumatic['area'], pneumatic['aux_volume']
+    assert force == pytest.approx(1646.4 / arm_at_zero(0.2, 6.0, 86.0), rel=1e-12)  # eq. 11
+    assert pneumatic['charge_pressure'] * area == pytest.approx(force, rel=1e-12)  # F0 = P0 A
+    # Boyle's law pulling: F = F0 V / (V - A x), so dF/dx = F0 A / V at the reference
+    assert result['stiffness'] == pytest.approx(force * area / volume, rel=1e-9)
+    low, high = result['tension_range']
+    assert (high - low) / force == pytest.approx(0.05, rel=1e-6)
+    assert high / area == pytest.approx(2e7, rel=1e-9)  # the peak pressure asked for
 
 
 def test_optimise_json(cli):
@@ -108,7 +137,10 @@ def test_text_output(cli):
     code, out, _ = cli('balancer', 'pivot', '--cmax', '1646.4', '--crank', '0.2',
                        '--pivot-ratio', '6', '--pivot-angle', '86')
     assert code == 0
-    assert 'mean abs error' in out and '2.77' in out
+    (line,) = [line for line in out.splitlines() if 'mean abs error' in line]
+    assert float(line.split()[-2]) == pytest.approx(
+        constant_force_mean_error_pct(6.0, 86.0, np.radians(np.linspace(-90, 90, 361))),
+        rel=1e-5)  # printed to 6 digits
 
 
 @pytest.mark.parametrize('argv, reason', [

@@ -7,9 +7,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from conftest import CONFIG_DIR
+from spring_balance_ros.core import load_config
 
 DEFAULT = str(CONFIG_DIR / 'default.yaml')
 
@@ -31,8 +33,22 @@ def test_report_json_has_the_interface_keys(default_model):
     assert [spring['name'] for spring in report['springs']] == ['s14', 's12', 's24', 's34']
     assert report['springs'][0]['stiffness'] == 3038.0
     assert report['springs'][0]['proximal'] == {'link': 'link1', 'a': 0.1, 'alpha_deg': 90.0}
-    evaluation = default_model.evaluate(np.radians([30, 40, -50]))
+    q = np.radians([30, 40, -50])
+    evaluation = default_model.evaluate(q)
     np.testing.assert_allclose(report['residual_torque'], evaluation.residual_torque, atol=1e-12)
+    # independent oracles: Pinocchio's gravity on the URDF, minus the elastic energy gradient
+    config = load_config(DEFAULT)
+    pin_model = pin.buildModelFromUrdf(str(config.urdf_path))
+    pin_model.gravity.linear = np.asarray(config.gravity, dtype=float)
+    gravity = pin.computeGeneralizedGravity(pin_model, pin_model.createData(), q)
+    np.testing.assert_allclose(report['gravity_torque'], gravity, atol=1e-9)
+    h = 1e-6
+    steps = q + h * np.vstack([np.eye(3), -np.eye(3)])
+    elastic = default_model.energy(steps)[1]
+    spring = -(elastic[:3] - elastic[3:]) / (2 * h)
+    np.testing.assert_allclose(report['spring_torque'], spring, atol=1e-5)
+    np.testing.assert_allclose(report['residual_torque'], gravity - spring, atol=1e-5)
+    assert report['counter_torque'][0] == 0.0 and report['joint_efficiency'][0] == 1.0
     assert report['efficiency_index'] == pytest.approx(0.5389, abs=5e-4)
     assert max(report['max_abs_residual']) < 0.5
 

@@ -80,11 +80,29 @@ def test_solve_table4_json_and_round_trip(cli, tmp_path):
     np.testing.assert_allclose(again['peak_counter_torque'], result['peak_counter_torque'])
 
 
+def four_link_stiffness() -> dict[str, float]:
+    """k12, k14, k24, k34 of the first paper's preselected design, its balance solved by hand.
+
+    Table 1 (g = 9.81, CoM at mid-link), a12 = b12 = 0.30, a14 = 0.30, a24 = 0.10, a34 = 0.40,
+    b34 = 0.25: the ground terms of links 2 and 3 and the link 3-4 term must cancel gravity.
+    """
+    g, m2, m3, m4, r2, r3, r4 = 9.81, 25.0, 26.0, 18.0, 0.36, 0.45, 0.30
+    k14 = (m3 / 2 + m4) * g / 0.30
+    b14 = m4 * g * r4 / 2 / (k14 * 0.30)
+    k24 = k14 * r2 / 0.10
+    k34 = (k14 + k24) * b14 * r3 / (0.40 * 0.25)
+    k12 = ((m2 / 2 + m3 + m4) * g * r2 - k14 * 0.30 * r2) / (0.30 * 0.30)
+    return {'s12': k12, 's14': k14, 's24': k24, 's34': k34}
+
+
 def test_solve_text_output(cli):
     code, out, err = cli('design', FOUR_LINK, '--solve', '*.stiffness', *FAST)
     assert code == 0, err
     assert 'method pseudo_stiffness' in out and 'efficiency index' in out
-    assert '1000.6200' in out and '1827.6030' in out  # first paper's Table 3: 1001 ... 1828
+    rows = {line.split()[0]: line.split() for line in out.splitlines() if line.strip()}
+    for name, k in four_link_stiffness().items():  # first paper's Table 3: 1001 ... 1828
+        assert float(rows[f'{name}.stiffness'][-1]) == pytest.approx(k, abs=1e-4)
+        assert float(rows[name][2]) == pytest.approx(k, abs=1e-4)  # the springs table
 
 
 def test_optimise_beats_brute_force_plots_and_round_trip(cli, tmp_path):

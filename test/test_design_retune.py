@@ -141,7 +141,8 @@ def test_retune_from_the_model_in_use(default_config):
     assert from_model.config is None
     np.testing.assert_allclose([change.after for change in from_model.changes],
                                [change.after for change in from_config.changes], rtol=1e-9)
-    assert 's14.a 0.1 -> 0.129032 m' in from_model.summary()
+    _, g13, _ = gravitational_pseudo_stiffness([R2, R3, R4], [M2, M3, M4], 9.0)
+    assert f's14.a 0.1 -> {g13 / 3038.0:.6f} m' in from_model.summary()  # A'14 = G'13 / k14
     assert from_model.as_dict()['max_abs_residual_after'][0] < 1e-7
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from conftest import CONFIG_DIR
@@ -18,8 +19,22 @@ G13 = M3 * G * 0.5 + G * M4
 G14 = M4 * G * 0.5
 
 
-def test_gravitational_pseudo_stiffness_matches_the_paper():
+def pinocchio_gravity(config, positions: np.ndarray) -> np.ndarray:
+    """g(q) of the config's URDF by Pinocchio alone (not the core's Robot), one row per q."""
+    model = pin.buildModelFromUrdf(str(config.urdf_path))
+    model.gravity.linear = np.asarray(config.gravity, dtype=float)
+    data = model.createData()
+    return np.array([pin.computeGeneralizedGravity(model, data, q) for q in positions])
+
+
+def test_gravitational_pseudo_stiffness_matches_the_paper(default_config, default_model):
     assert (G12, G13, G14) == pytest.approx((553.7, 303.8, 88.2), abs=0.05)
+    # the arm stretched out horizontally: g_u = sum of G_1,t r_t over the links beyond joint u
+    expected = [G12 * R2 + G13 * R3 + G14 * R4, G13 * R3 + G14 * R4, G14 * R4]
+    np.testing.assert_allclose(default_model.evaluate(np.zeros(3)).gravity_torque, expected,
+                               rtol=1e-12)
+    np.testing.assert_allclose(pinocchio_gravity(default_config, np.zeros((1, 3)))[0],
+                               expected, rtol=1e-12)
 
 
 def lambda_3_1(a14: float = 0.100, a24: float = 0.180) -> list[Spring]:
@@ -42,10 +57,18 @@ def lambda_3_1(a14: float = 0.100, a24: float = 0.180) -> list[Spring]:
             spring('s34', k34, 'link3', a34, 180, 'link4', b34, 180)]
 
 
-def test_table4_stiffnesses_come_from_eq27():
-    stiffness = {spring.name: spring.law.stiffness for spring in lambda_3_1()}
+def test_table4_stiffnesses_come_from_eq27(default_config):
+    springs = lambda_3_1()
+    stiffness = {spring.name: spring.law.stiffness for spring in springs}
     assert stiffness == pytest.approx({'s14': 3038, 's12': 4998, 's24': 6076, 's34': 6615},
                                       abs=1.0)
+    # and they balance the core's arm: its spring torque is Pinocchio's gravity torque
+    positions = np.random.default_rng(8).uniform(-3.0, 3.0, size=(30, 3))
+    spring_torque = default_config.build_model().with_springs(springs).evaluate_batch(
+        positions).spring_torque
+    np.testing.assert_allclose(spring_torque, pinocchio_gravity(default_config, positions),
+                               atol=1e-9)
+    assert np.abs(spring_torque).max() > 100.0
 
 
 def index_of(config, springs):

@@ -2,9 +2,9 @@
 
 Three processes on one ROS domain (LOCALHOST discovery only):
 
-- the node (``SpringBalanceNode`` spun as ``spring_balance_node`` spins it: by default a
-  ``SingleThreadedExecutor``, ``--executors`` to compare), which reports its own CPU time
-  (``os.times``) over the measurement window and its message counters;
+- the node (``SpringBalanceNode`` spun as ``spring_balance_node`` spins it: by default its
+  ``LeanExecutor``, ``--executors lean single events`` to compare), which reports its own CPU
+  time (``os.times``) over the measurement window and its message counters;
 - a publisher sweeping the default arm through its workspace at the given rate, stamping each
   message with the wall clock when it is published;
 - this process, receiving ``~/residual_torque`` as any subscriber would and measuring the
@@ -14,7 +14,7 @@ Usage::
 
     ROS_DOMAIN_ID=61 .venv/bin/python bench/bench_node.py          # from the repository root
     ... bench/bench_node.py --rates 1000 --duration 10 --cases reliable/best_effort --json
-    ... bench/bench_node.py --executors single events             # compare the executors
+    ... bench/bench_node.py --executors lean single events        # compare the executors
 
 The domain is ``--domain-id``, else ``BENCH_ROS_DOMAIN_ID``, else ``ROS_DOMAIN_ID`` (88 when
 none is set), so the benchmark stays off other ROS work on the machine.
@@ -25,12 +25,12 @@ the node's subscription with ``qos_overrides./joint_states.subscription.reliabil
 
 Targets at 1 kHz with a reliable publisher: >= 99.9 % evaluated, p99 < 2 ms, < 0.5 core.
 Columns: ``share`` evaluated / sent, ``<2ms`` share of outputs within 2 ms of their input stamp,
-``cores`` node CPU, ``cb us`` and ``cb cpu`` mean wall and CPU time (us) of the node's
-joint_states callback, ``core`` the CPU time of the core's ``BalanceModel.evaluate`` in it,
-``pub`` and ``recv`` the publisher's and this receiver's CPU, ``load`` the machine's 1-minute load
-average at the end of the case (other work on the machine inflates everything). A scheduling
-probe runs first: on a shared VM, stalls of the whole machine bound the latency percentiles from
-below.
+``cores`` node CPU, ``spin`` the part of it on the executor's thread, ``cb us`` and ``cb cpu``
+mean wall and CPU time (us) of the node's joint_states callback, ``core`` the CPU time of the
+core's ``BalanceModel.evaluate`` in it, ``pub`` and ``recv`` the publisher's and this receiver's
+CPU, ``load`` the machine's 1-minute load average at the end of the case (other work on the
+machine inflates everything). A scheduling probe runs first: on a shared VM, stalls of the whole
+machine bound the latency percentiles from below.
 """
 
 from __future__ import annotations
@@ -51,7 +51,6 @@ DEFAULT_RATES = (1000.0, 2000.0)
 DEFAULT_DURATION_S = 10.0
 DEFAULT_CASES = ('reliable/best_effort', 'reliable/reliable')
 DEFAULT_DOMAIN_ID = 88
-DEFAULT_EXECUTOR = 'single'
 SWEEP_SAMPLES = 4096
 DRAIN_S = 0.5
 READY_TIMEOUT_S = 20.0
@@ -129,16 +128,21 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
 
     model.evaluate = timed_evaluate  # the node's model does not change during the run
 
+    spin_clock = time.pthread_getcpuclockid(threading.get_ident())  # the executor's thread
+
     def watch() -> None:
         start.wait()
         before = os.times()
+        spin_before = time.clock_gettime(spin_clock)
         began = time.monotonic()
         stop.wait()
         after = os.times()
+        spin_cpu = time.clock_gettime(spin_clock) - spin_before
         wall = time.monotonic() - began
         statistics = node._statistics  # noqa: SLF001 -- the bench reads the node's counters
         results.put({
             'cpu_s': (after.user - before.user) + (after.system - before.system),
+            'spin_cpu_s': spin_cpu,
             'wall_s': wall,
             'received': statistics.total_received,
             'evaluated': statistics.total_evaluated,
@@ -343,6 +347,7 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
         'latency_under_2ms_share': (float(np.mean(latency_ms < 2.0)) if latency_ms.size
                                     else math.nan),
         'node_cpu_cores': node_result['cpu_s'] / node_result['wall_s'],
+        'node_spin_thread_cores': node_result['spin_cpu_s'] / node_result['wall_s'],
         'publisher_cpu_cores': publisher_result['cpu_cores'],
         'receiver_cpu_cores': receiver_cores,
         'publisher_late': publisher_result['late'],
@@ -383,7 +388,8 @@ def probe_scheduling(duration_s: float = 5.0, period_s: float = 0.001) -> dict[s
 def format_table(results: list[dict[str, Any]]) -> str:
     header = (f'{"executor":<8} {"rate":>6} {"pub/sub QoS":<22} {"sent":>6} {"evaluated":>9} '
               f'{"share":>8} {"p50 ms":>7} {"p99 ms":>7} {"<2ms":>7} {"max ms":>7} {"cores":>6} '
-              f'{"cb us":>6} {"cb cpu":>6} {"core":>5} {"pub":>5} {"recv":>5} {"load":>5}')
+              f'{"spin":>5} {"cb us":>6} {"cb cpu":>6} {"core":>5} {"pub":>5} {"recv":>5} '
+              f'{"load":>5}')
     lines = [header, '-' * len(header)]
     for item in results:
         case = f'{item["publisher_reliability"]}/{item["subscription_reliability"]}'
@@ -392,7 +398,8 @@ def format_table(results: list[dict[str, Any]]) -> str:
             f'{item["node_evaluated"]:>9} {100 * item["evaluated_share"]:>7.2f}% '
             f'{item["latency_p50_ms"]:>7.3f} {item["latency_p99_ms"]:>7.3f} '
             f'{100 * item["latency_under_2ms_share"]:>6.2f}% {item["latency_max_ms"]:>7.2f} '
-            f'{item["node_cpu_cores"]:>6.3f} {item["node_callback_mean_us"]:>6.0f} '
+            f'{item["node_cpu_cores"]:>6.3f} {item["node_spin_thread_cores"]:>5.3f} '
+            f'{item["node_callback_mean_us"]:>6.0f} '
             f'{item["node_callback_cpu_mean_us"]:>6.0f} '
             f'{item["core_evaluate_cpu_mean_us"]:>5.0f} {item["publisher_cpu_cores"]:>5.2f} '
             f'{item["receiver_cpu_cores"]:>5.2f} {item["load_average_1min"]:>5.2f}')
@@ -408,8 +415,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument('--domain-id', type=int, default=int(
         os.environ.get('BENCH_ROS_DOMAIN_ID') or os.environ.get('ROS_DOMAIN_ID')
         or DEFAULT_DOMAIN_ID))
+    from spring_balance_ros.node.executors import DEFAULT_EXECUTOR, EXECUTORS
     parser.add_argument('--executors', nargs='+', default=[DEFAULT_EXECUTOR],
-                        choices=['events', 'single'], help='executor(s) of the node process')
+                        choices=EXECUTORS, help='executor(s) of the node process')
     parser.add_argument('--json', action='store_true', help='print the results as JSON')
     parser.add_argument('--no-probe', action='store_true',
                         help='skip the scheduling probe run before the cases')

@@ -63,11 +63,15 @@ def arm7_model(arm7_config):
 # -- the node on an in-process rclpy graph ------------------------------------------------------
 
 
-@pytest.fixture
-def graph() -> Iterator[Any]:
-    """A ``LocalGraph``: own context, localhost discovery, ``NODE_TEST_DOMAIN_ID``."""
+@pytest.fixture(params=['lean', 'single'])
+def graph(request: pytest.FixtureRequest) -> Iterator[Any]:
+    """A ``LocalGraph``: own context, localhost discovery, ``NODE_TEST_DOMAIN_ID``.
+
+    Every node test runs on ``spring_balance_node``'s default executor (``LeanExecutor``, with
+    its fast path for joint_states) and on rclpy's ``SingleThreadedExecutor``.
+    """
     from spring_balance_ros.node.graph import LocalGraph  # rclpy only for the node tests
-    local_graph = LocalGraph(NODE_TEST_DOMAIN_ID, force_localhost=True)
+    local_graph = LocalGraph(NODE_TEST_DOMAIN_ID, executor=request.param, force_localhost=True)
     try:
         yield local_graph
     finally:

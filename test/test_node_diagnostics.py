@@ -107,7 +107,7 @@ def test_stale_before_and_after_joint_states(graph: LocalGraph) -> None:
     status = rig.diagnostics.last.status[0]
     assert 'no joint_states for' in status.message
     age = float(values(status)['last joint_states [s ago]'])
-    assert age > STALE_TIMEOUT_S
+    assert age >= STALE_TIMEOUT_S  # shown rounded: an age just past 0.3 s reads 0.3
 
 
 def test_reports_come_from_a_timer_with_the_configured_period(graph: LocalGraph) -> None:

@@ -37,7 +37,7 @@ def node_environment(domain_id: int) -> dict[str, str]:
     return environment
 
 
-@pytest.mark.parametrize('executor', ['events', 'single'])
+@pytest.mark.parametrize('executor', ['events', 'lean', 'single'])
 def test_node_process_runs_and_exits_cleanly_on_ctrl_c(graph: LocalGraph,
                                                        executor: str) -> None:
     diagnostics = graph.echo(DiagnosticArray, '/diagnostics')

@@ -13,12 +13,15 @@ from typing import Any
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
+from rcl_interfaces.srv import SetParameters
+from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
-from conftest import start_node
-from spring_balance_ros.core import load_config, springs_to_yaml
+from conftest import NODE_TEST_DOMAIN_ID, start_node
+from spring_balance_ros.core import load_config, Payload, springs_to_yaml
+from spring_balance_ros.node.executors import LeanExecutor
 from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
 from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
@@ -27,6 +30,7 @@ TOLERANCE = 1e-9
 JOINTS = ('joint1', 'joint2', 'joint3')
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+DEEP = QoSProfile(depth=3000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @pytest.fixture(scope='module')
@@ -105,6 +109,50 @@ def test_outputs_equal_the_core_for_shuffled_names_and_copy_stamps(
                                       + index)
         outputs.send(message)
         assert_outputs_match(outputs, reference_model, q, message)
+
+
+def test_lean_executor_serves_a_stream_and_the_parameters_and_timer_beside_it(
+        reference_model: Any) -> None:
+    """The fast path evaluates every message; services and timers still run meanwhile."""
+    with LocalGraph(NODE_TEST_DOMAIN_ID, executor='lean', force_localhost=True) as graph:
+        assert isinstance(graph.executor, LeanExecutor)
+        node = start_node(graph, {'diagnostics.period': 0.1})
+        outputs = Outputs(graph, qos=DEEP)
+        outputs.torques = {field: graph.echo(JointState, f'/spring_balance/{field}', DEEP)
+                           for field in TORQUE_FIELDS}  # a stream: histories that keep it all
+        outputs.efficiency = graph.echo(Float64, '/spring_balance/system_efficiency', DEEP)
+        client = graph.helper.create_client(SetParameters, '/spring_balance/set_parameters')
+        assert graph.spin_until(client.service_is_ready)
+        generator = np.random.default_rng(5)
+        future = None
+        sent = 0
+        diagnostics_before = len(outputs.diagnostics.messages)
+        while sent < 2000 and (future is None or not future.done() or len(
+                outputs.diagnostics.messages) < diagnostics_before + 3 or sent < 200):
+            q = generator.uniform(-1.5, 1.5, 3)
+            outputs.publisher.publish(joint_state_message(JOINTS, q, stamp_ns=sent + 1))
+            sent += 1
+            graph.spin_for(0.002)
+            if sent == 100:  # a parameter change through the service, mid-stream
+                future = client.call_async(SetParameters.Request(parameters=[
+                    Parameter('payload.mass', value=1.5).to_parameter_msg()]))
+        assert future is not None and future.done() and future.result().results[0].successful
+        assert node.payload == Payload('link4', 1.5, (0.15, 0.0, 0.0))
+        assert len(outputs.diagnostics.messages) >= diagnostics_before + 3
+
+        def counts() -> list[int]:
+            return [len(echo.messages) for echo in outputs.torques.values()] + [
+                len(outputs.efficiency.messages)]
+
+        assert graph.spin_until(lambda: counts() == [sent] * 6), (sent, counts())
+        assert graph.executor.hot_messages > 0
+        stamps = [message.header.stamp.nanosec for message in outputs.torques[
+            'residual_torque'].messages]
+        assert stamps == list(range(1, sent + 1))
+        message = joint_state_message(JOINTS, [0.3, -0.2, 0.4])
+        outputs.send(message)
+        assert_outputs_match(outputs, node.model, np.array([0.3, -0.2, 0.4]), message)
+        assert node.model is not reference_model
 
 
 def test_partial_messages_are_merged_by_name(graph: LocalGraph, reference_model: Any) -> None:

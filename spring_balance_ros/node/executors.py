@@ -1,29 +1,51 @@
 """Which executor spins the node, and a spin loop that works with all of them.
 
-``single`` (``SingleThreadedExecutor``) is the default. ``events`` is rclpy's
-``experimental.EventsExecutor``; it needs less CPU per message, but measured here with
-bench/bench_node.py (rclpy 7.1, rmw_fastrtps_cpp, a publisher in another process at 1 kHz) it
-evaluated only 50-54 % of the messages where ``single`` evaluated 100 %, so it is opt-in
-(``spring_balance_node --executor events``) until it is measured to deliver every message. Its
-``spin()`` does not return on Ctrl-C or a context shutdown in this rclpy, while ``spin_once`` with
-a timeout does, so ``spin_until_shutdown`` loops on ``spin_once`` for every executor.
+``lean`` (``LeanExecutor``, the default) is a ``SingleThreadedExecutor`` with a fast path for
+the joint_states subscription: measured with bench/bench_node.py at 1 kHz it needs 0.40-0.41
+core where ``single`` (``SingleThreadedExecutor``) needs 0.55-0.59, with the same callbacks on
+the same single thread. ``events`` is rclpy's ``experimental.EventsExecutor``; it needs less CPU
+per message, but measured here (rclpy 7.1, rmw_fastrtps_cpp, a publisher in another process at
+1 kHz) it evaluated only 50-54 % of the messages in some runs and stalled for tens of
+milliseconds in others, so it is opt-in (``spring_balance_node --executor events``). Its
+``spin()`` does not return on Ctrl-C or a context shutdown in this rclpy, while ``spin_once``
+with a timeout does, so ``spin_until_shutdown`` loops on ``spin_once`` for it.
 """
 
 from __future__ import annotations
 
-from rclpy.context import Context
-from rclpy.executors import Executor, MultiThreadedExecutor, SingleThreadedExecutor
+from contextlib import ExitStack
+import math
+import time
+from typing import Any, Callable
 
-EXECUTORS = ('events', 'single')
-DEFAULT_EXECUTOR = 'single'
+from rclpy.context import Context
+from rclpy.exceptions import InvalidHandle
+from rclpy.executors import (
+    ConditionReachedException, Executor, ExternalShutdownException, MultiThreadedExecutor,
+    ShutdownException, SingleThreadedExecutor, TimeoutException, TimeoutObject)
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
+
+EXECUTORS = ('events', 'lean', 'single')
+DEFAULT_EXECUTOR = 'lean'
 SPIN_TIMEOUT_S = 0.1
+#: Node attribute listing the subscriptions that ``LeanExecutor`` serves on its fast path.
+HOT_SUBSCRIPTIONS = 'hot_subscriptions'
+#: How often ``LeanExecutor`` looks at the other entities while hot messages flow.
+LEAN_POLL_PERIOD_S = 0.05
+#: Without a hot message for this long, ``LeanExecutor`` waits on every entity again.
+LEAN_IDLE_AFTER_S = 0.1
+#: At most this many non-hot callbacks per poll, so that the hot path gets its turn.
+LEAN_POLL_BURST = 64
 
 
 def make_executor(name: str = DEFAULT_EXECUTOR, *, context: Context | None = None) -> Executor:
-    """A new executor: ``'events'`` (EventsExecutor) or ``'single'`` (SingleThreadedExecutor)."""
+    """A new executor: ``'lean'`` (LeanExecutor), ``'single'`` or ``'events'``."""
     if name == 'events':
         from rclpy.experimental import EventsExecutor
         return EventsExecutor(context=context)
+    if name == 'lean':
+        return LeanExecutor(context=context)
     if name == 'single':
         return SingleThreadedExecutor(context=context)
     raise ValueError(f'unknown executor {name!r} (choose from {", ".join(EXECUTORS)})')
@@ -37,10 +59,10 @@ def runs_coroutine_callbacks(executor: Executor) -> bool:
 def spin_until_shutdown(executor: Executor, context: Context) -> None:
     """Spin until ``context`` is shut down (Ctrl-C does that through rclpy's signal handler).
 
-    A ``SingleThreadedExecutor`` spins with ``spin()``: a ``spin_once`` with a timeout creates and
-    destroys an rcl timer on every call, a measurable cost per message at 1 kHz. Other executors
-    loop on ``spin_once`` with a timeout (the EventsExecutor's ``spin()`` does not return on a
-    shutdown).
+    A ``SingleThreadedExecutor`` (``LeanExecutor`` too) spins with ``spin()``: a ``spin_once``
+    with a timeout creates and destroys an rcl timer on every call, a measurable cost per message
+    at 1 kHz. Other executors loop on ``spin_once`` with a timeout (the EventsExecutor's
+    ``spin()`` does not return on a shutdown).
 
     Raises
     ------
@@ -52,3 +74,149 @@ def spin_until_shutdown(executor: Executor, context: Context) -> None:
         return
     while context.ok():
         executor.spin_once(timeout_sec=SPIN_TIMEOUT_S)
+
+
+class LeanExecutor(SingleThreadedExecutor):
+    """A ``SingleThreadedExecutor`` with a fast path for a node's high-rate subscriptions.
+
+    rclpy's executors rebuild their wait set from every entity of every node on each spin (about
+    300 us of Python per message for this node with its parameter services, at 1 kHz a third of
+    a core) and run each callback as a ``Task``. A node lists the subscriptions that carry a
+    high-rate stream in its ``hot_subscriptions`` attribute (``HOT_SUBSCRIPTIONS``); this
+    executor waits on those alone, in one wait set kept between spins (with the executor's wake
+    and Ctrl-C guard conditions), takes their messages and calls their callbacks directly. All
+    other work -- timers, services, parameter events, tasks, other subscriptions -- is polled the
+    ``SingleThreadedExecutor`` way, without waiting, every ``poll_period_s`` and at once when
+    the executor is woken (a new task, a completed future, a node added). While no hot message
+    has arrived for ``idle_after_s`` it waits on everything as ``SingleThreadedExecutor`` does,
+    so an idle node costs nothing more.
+
+    Everything runs on the spinning thread, one callback at a time, so nodes need no locks.
+    Hot callbacks must be plain functions (not coroutines); their callback group is honoured.
+    A spin may run more than one callback.
+    """
+
+    def __init__(self, *, context: Context | None = None,
+                 poll_period_s: float = LEAN_POLL_PERIOD_S,
+                 idle_after_s: float = LEAN_IDLE_AFTER_S) -> None:
+        super().__init__(context=context)
+        self.poll_period_s = float(poll_period_s)
+        self.idle_after_s = float(idle_after_s)
+        self._hot: tuple[Subscription, ...] = ()
+        self._hot_pointers: tuple[int, ...] = ()
+        self._hot_wait_set: Any = None
+        self._next_poll = 0.0
+        self._last_hot = -math.inf
+        #: Messages taken on the fast path so far (each callback may take more itself).
+        self.hot_messages = 0
+
+    # -- which subscriptions are hot ----------------------------------------------------------
+
+    def _refresh_hot(self) -> None:
+        """Re-read the nodes' hot subscriptions (after polls: nodes and entities may change)."""
+        hot = []
+        for node in self.get_nodes():
+            live = node.subscriptions
+            hot.extend(subscription for subscription in getattr(node, HOT_SUBSCRIPTIONS, ())
+                       if subscription in live)
+        hot_tuple = tuple(hot)
+        if hot_tuple == self._hot:
+            return
+        self._hot = hot_tuple
+        try:
+            self._hot_pointers = tuple(subscription.handle.pointer for subscription in hot_tuple)
+        except InvalidHandle:
+            self._hot = self._hot_pointers = ()
+        self._hot_wait_set = None
+        if self._hot:
+            with self._context.handle:
+                self._hot_wait_set = _rclpy.WaitSet(
+                    len(self._hot), 2, 0, 0, 0, 0, self._context.handle)
+
+    # -- spinning ---------------------------------------------------------------------------
+
+    def _spin_once_impl(self, timeout_sec: float | TimeoutObject | None = None,
+                        wait_condition: Callable[[], bool] = lambda: False) -> None:
+        timeout = timeout_sec.timeout if isinstance(timeout_sec, TimeoutObject) else timeout_sec
+        now = time.monotonic()
+        if (not self._hot or now - self._last_hot > self.idle_after_s
+                or not all(self.can_execute(subscription) for subscription in self._hot)):
+            # Idle, nothing hot, or a hot callback group busy (a coroutine holding it): wait on
+            # everything that can run now, the hot subscriptions included, as rclpy does.
+            self._next_poll = now + self.poll_period_s
+            super()._spin_once_impl(timeout_sec, wait_condition)
+            self._refresh_hot()
+            self._last_hot = time.monotonic()  # look at the hot subscriptions first next time
+            return
+        if now >= self._next_poll:
+            self._poll(wait_condition)
+            self._refresh_hot()
+            self._next_poll = time.monotonic() + self.poll_period_s
+            return
+        wait_s = self._next_poll - now
+        if timeout is not None and 0.0 <= timeout < wait_s:
+            wait_s = timeout
+        self._spin_hot(int(wait_s * 1e9))
+
+    def _poll(self, wait_condition: Callable[[], bool]) -> None:
+        """Run the ready non-hot work (at most ``LEAN_POLL_BURST`` callbacks) without waiting."""
+        for _ in range(LEAN_POLL_BURST):
+            try:
+                handler, _, _ = self.wait_for_ready_callbacks(0, None, wait_condition)
+            except (ShutdownException, TimeoutException, ConditionReachedException):
+                return
+            handler()
+            if handler.exception() is not None:
+                raise handler.exception()
+
+    def _spin_hot(self, timeout_ns: int) -> None:
+        """Wait up to ``timeout_ns`` on the hot subscriptions; run their callbacks."""
+        wait_set = self._hot_wait_set
+        try:
+            with ExitStack() as handles:
+                handles.enter_context(self._context.handle)
+                wait_set.clear_entities()
+                for subscription in self._hot:
+                    handles.enter_context(subscription.handle)
+                    wait_set.add_subscription(subscription.handle)
+                for guard in (self._guard, self._sigint_gc):
+                    handles.enter_context(guard.handle)
+                    wait_set.add_guard_condition(guard.handle)
+                wait_set.wait(timeout_ns)
+                subscriptions_ready = wait_set.get_ready_entities('subscription')
+                woken = bool(wait_set.get_ready_entities('guard_condition'))
+        except InvalidHandle:
+            self._hot = ()  # an entity was destroyed: refresh on the general path
+            return
+        if self._is_shutdown:
+            return
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        if woken:
+            self._next_poll = 0.0  # new tasks, a done future, nodes changed: poll now
+        for subscription, pointer in zip(self._hot, self._hot_pointers):
+            if pointer in subscriptions_ready:
+                self._last_hot = time.monotonic()
+                self._take_hot(subscription)
+
+    def _take_hot(self, subscription: Subscription) -> None:
+        group = subscription.callback_group
+        if not group.beginning_execution(subscription):
+            return
+        try:
+            try:
+                with subscription.handle:
+                    taken = subscription.handle.take_message(subscription.msg_type,
+                                                             subscription.raw)
+            except InvalidHandle:
+                self._hot = ()
+                return
+            if taken is None:
+                return
+            self.hot_messages += 1
+            if subscription._callback_type is Subscription.CallbackType.MessageOnly:
+                subscription.callback(taken[0])
+            else:
+                subscription.callback(*taken)
+        finally:
+            group.ending_execution(subscription)

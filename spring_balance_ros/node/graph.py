@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
-from spring_balance_ros.node.executors import make_executor
+from spring_balance_ros.node.executors import DEFAULT_EXECUTOR, make_executor
 
 DISCOVERY_RANGE_VARIABLE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 DOMAIN_ID_VARIABLE = 'ROS_DOMAIN_ID'
@@ -85,12 +85,12 @@ class LocalGraph:
     domain_id
         ROS domain of the context.
     executor
-        ``'single'`` (default here: deterministic for tests) or ``'events'``.
+        ``'lean'`` (default, as ``spring_balance_node`` spins), ``'single'`` or ``'events'``.
     force_localhost
         Set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` even if it has another value.
     """
 
-    def __init__(self, domain_id: int, *, executor: str = 'single',
+    def __init__(self, domain_id: int, *, executor: str = DEFAULT_EXECUTOR,
                  force_localhost: bool = False) -> None:
         use_localhost_discovery(force=force_localhost)
         self.domain_id = domain_id

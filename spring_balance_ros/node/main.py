@@ -4,7 +4,11 @@
 
     ros2 run spring_balance_ros spring_balance_node --ros-args -p config_file:=arm.yaml
     spring_balance_node --ros-args -p config_file:=arm.yaml      # a venv without ros2
+    spring_balance_node --executor single --ros-args ...          # rclpy's SingleThreadedExecutor
     spring_balance_node --executor events --ros-args ...          # EventsExecutor
+
+The default executor is ``LeanExecutor`` (``--executor lean``, see
+``spring_balance_ros.node.executors``).
 
 Exits 0 on Ctrl-C or an external shutdown, 2 with a one-line reason on stderr when the config,
 the robot description or a parameter cannot be used (or on a bad option).

@@ -252,6 +252,8 @@ class SpringBalanceNode(Node):
         self._joint_state_subscription = self.create_subscription(
             JointState, JOINT_STATES_TOPIC, self._on_joint_state, JOINT_STATES_QOS,
             qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        #: Served on ``LeanExecutor``'s fast path (other executors ignore it).
+        self.hot_subscriptions = (self._joint_state_subscription,)
         self._diagnostics_timer = self.create_timer(
             self._settings.diagnostics_period_s, self._on_diagnostics_timer)
         self._retune_service = self.create_service(

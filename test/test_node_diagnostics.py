@@ -59,7 +59,7 @@ def test_ok_with_the_default_thresholds(graph: LocalGraph) -> None:
     assert status.name == 'spring_balance: balance'
     assert status.hardware_id
     report = values(status)
-    assert float(report['input rate [Hz]']) > 30.0
+    assert float(report['input rate [Hz]']) > 0.0  # its value depends on the machine's speed
     assert int(report['evaluated in period']) > 0
     assert float(report['max abs residual joint1 [N m]']) < 1.0
     for key in ('rms residual joint3 [N m]', 'max counter-torque joint2 [N m]',

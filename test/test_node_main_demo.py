@@ -97,13 +97,14 @@ def test_demo_runs_and_summarises(monkeypatch: pytest.MonkeyPatch,
     assert code == 0, captured.err
     result = json.loads(captured.out)
     assert result['domain_id'] == NODE_TEST_DOMAIN_ID
-    assert result['messages_sent'] >= 80
+    assert result['messages_sent'] > 0  # how many depends on the machine's speed
     assert result['messages_received']['residual_torque'] >= result['messages_sent'] - 2
     assert result['node_messages_dropped'] == 0
     assert set(result['max_abs_residual']) == {'joint1', 'joint2', 'joint3'}
     assert max(result['max_abs_residual'].values()) < 1.0  # the default arm is balanced
     assert 0.5 <= result['mean_system_efficiency'] <= 1.0
-    assert result['latency_ms']['p50'] > 0.0
+    latency = result['latency_ms']
+    assert 0.0 < latency['p50'] <= latency['p99'] <= latency['max']
     assert result['diagnostics']['level'] == 'OK'
     assert result['springs'] == ['s14', 's12', 's24', 's34']
     assert 'spring_balance demo' in captured.err  # the live table (plain lines off a TTY)

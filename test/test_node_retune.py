@@ -141,6 +141,26 @@ def check_retune_brings_the_residual_back_to_zero(rig: RetuneRig, config: Any) -
     assert rig.node.publish_diagnostics().value('last re-tune').startswith('re-tuned')
 
 
+def test_joint_states_are_evaluated_while_a_retune_runs(graph: LocalGraph,
+                                                        config: Any) -> None:
+    """The re-tune awaits its worker thread in its own callback group: outputs go on meanwhile.
+
+    The re-tune solves over thousands of configurations (about 0.1 s or more); one joint state
+    is evaluated in well under a millisecond, so its output arrives before the answer.
+    """
+    rig = RetuneRig(graph)
+    rig.set_payload_mass(6.0)
+    future = rig.client.call_async(Trigger.Request())
+    assert rig.graph.spin_until(lambda: rig.node.retune_running, timeout_s=10.0)
+    q = CONFIGURATIONS[1]
+    loaded = config.build_model().with_payload(Payload('link4', 6.0, PAYLOAD_COM))
+    np.testing.assert_allclose(rig.residual_at(q), loaded.evaluate(q).residual_torque,
+                               atol=TOLERANCE)  # the old springs, while the re-tune runs
+    assert not future.done()
+    assert rig.graph.spin_until(future.done, timeout_s=60.0)
+    assert future.result().success, future.result().message
+
+
 def test_infeasible_retune_leaves_the_springs_unchanged(graph: LocalGraph,
                                                         config: Any) -> None:
     rig = RetuneRig(graph)

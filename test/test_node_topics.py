@@ -56,9 +56,16 @@ class Outputs:
 
     def send(self, message: JointState, *, expect_output: bool = True,
              publisher: Any = None) -> None:
-        """Publish; wait for one more output on every topic (or make sure none comes)."""
+        """Publish; wait for one more output on every topic (or make sure none comes).
+
+        Without output expected: wait until the node has taken the message, then long enough
+        for an output it published to arrive here, and check that none did.
+        """
         before = {field: len(echo.messages) for field, echo in self.torques.items()}
         before_efficiency = len(self.efficiency.messages)
+        node = next(item for item in self.graph.executor.get_nodes()
+                    if isinstance(item, SpringBalanceNode))
+        received = node.messages_received
         (publisher or self.publisher).publish(message)
         if expect_output:
             assert self.graph.spin_until(
@@ -66,7 +73,9 @@ class Outputs:
                             for field, echo in self.torques.items())
                 and len(self.efficiency.messages) > before_efficiency, timeout_s=3.0)
         else:
-            self.graph.spin_for(0.15)
+            assert self.graph.spin_until(lambda: node.messages_received > received,
+                                         timeout_s=3.0), 'the node never took the message'
+            self.graph.spin_for(0.1)
             assert self.count == before['residual_torque']
 
     def report(self, node: SpringBalanceNode) -> dict[str, str]:

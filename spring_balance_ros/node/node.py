@@ -33,6 +33,7 @@ from typing import Any, Mapping, Sequence
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -256,9 +257,11 @@ class SpringBalanceNode(Node):
         self.hot_subscriptions = (self._joint_state_subscription,)
         self._diagnostics_timer = self.create_timer(
             self._settings.diagnostics_period_s, self._on_diagnostics_timer)
+        # its own group: while a re-tune awaits its worker thread, joint states go on
         self._retune_service = self.create_service(
             Trigger, RETUNE_SERVICE,
-            self._on_retune if self._coroutine_services else self._on_retune_blocking)
+            self._on_retune if self._coroutine_services else self._on_retune_blocking,
+            callback_group=MutuallyExclusiveCallbackGroup())
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     def _output_publisher(self, message_type: type, topic: str) -> Any:
@@ -505,6 +508,16 @@ class SpringBalanceNode(Node):
         return ('' if outcome.success else 'failed: ') + outcome.message
 
     # -- re-tuning --------------------------------------------------------------------------
+
+    @property
+    def messages_received(self) -> int:
+        """Joint states taken from the subscription since the start (good, bad or skipped)."""
+        return self._statistics.total_received
+
+    @property
+    def retune_running(self) -> bool:
+        """Whether a re-tune is computing in its worker thread now."""
+        return self._retune_running
 
     async def _on_retune(self, request: Trigger.Request, response: Trigger.Response
                          ) -> Trigger.Response:

@@ -11,8 +11,8 @@ Arguments: ``namespace``, ``config_file`` (the balance config; default: the pack
 config/default.yaml), ``params_file`` (optional ROS parameter file for the node: thresholds,
 payload, ``effort_command.*``, QoS overrides), ``joint_states_topic``,
 ``robot_description_topic``, ``effort_command_topic`` (remaps ``~/effort_command``, e.g. onto a
-JointGroupEffortController's ``commands``), ``use_sim_time``, ``executor`` (single | events) and
-``log_level``.
+JointGroupEffortController's ``commands``), ``use_sim_time``, ``executor`` (lean | single |
+events) and ``log_level``.
 """
 
 from __future__ import annotations
@@ -76,7 +76,8 @@ def generate_launch_description() -> LaunchDescription:
                                           'effort_command.enabled: true)'),
         DeclareLaunchArgument('use_sim_time', default_value='false', choices=['true', 'false'],
                               description='Use /clock'),
-        DeclareLaunchArgument('executor', default_value='single', choices=['events', 'single'],
+        DeclareLaunchArgument('executor', default_value='lean',
+                              choices=['lean', 'single', 'events'],
                               description='rclpy executor of the node'),
         DeclareLaunchArgument('log_level', default_value='info',
                               choices=['debug', 'info', 'warn', 'error', 'fatal'],

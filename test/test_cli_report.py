@@ -74,6 +74,7 @@ def test_undefined_spring_efficiency_is_null():
     ('report', DEFAULT, '--at', '1,2'),
     ('report', DEFAULT, '--at', 'a,b,c'),
     ('report', DEFAULT, '--step', '-5'),
+    ('report', DEFAULT, '--step', '30', '--plot', 'plots', '--sweep-joint', 'elbow'),
     ('report',),
 ])
 def test_bad_input_exits_2_with_one_line(args):
@@ -90,3 +91,12 @@ def test_bad_config_names_the_file(tmp_path):
     assert result.returncode == 2
     assert str(broken) in result.stderr and 'urdf' in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
+
+
+def test_plot_writes_the_torque_sweep(tmp_path):
+    result = run_cli('report', DEFAULT, '--step', '30', '--json', '--plot', str(tmp_path),
+                     '--sweep-joint', 'joint2')
+    assert result.returncode == 0, result.stderr
+    plots = json.loads(result.stdout)['plots']
+    assert plots == [str(tmp_path / 'torque_sweep.png')]
+    assert (tmp_path / 'torque_sweep.png').read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 from spring_balance_ros.core.errors import SpringBalanceError
 
@@ -40,3 +40,16 @@ def format_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str
              for row in table]
     lines.insert(1, '  '.join('-' * width for width in widths))
     return '\n'.join(lines)
+
+
+def springs_text(springs: Sequence[dict[str, Any]]) -> str:
+    """The springs of a result as a table (law, strength, both attachments)."""
+    def where(attachment: dict[str, Any], distance: str, angle: str) -> str:
+        if 'point' in attachment:
+            return f'{attachment["link"]} {attachment["point"]}'
+        return f'{attachment["link"]} {attachment[distance]:.6g} m @ {attachment[angle]:g} deg'
+    rows = [[spring['name'], spring['law'],
+             float(spring.get('stiffness', spring.get('force', spring.get('charge_pressure')))),
+             where(spring['proximal'], 'a', 'alpha_deg'), where(spring['distal'], 'b', 'beta_deg')]
+            for spring in springs]
+    return format_table(['spring', 'law', 'k (N/m) / F', 'proximal', 'distal'], rows)

@@ -24,10 +24,10 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from spring_balance_ros.cli.common import format_table, InputError, parse_numbers
+from spring_balance_ros.cli.common import format_table, InputError, parse_numbers, springs_text
 from spring_balance_ros.cli.design_common import (
     add_common_options, check_common_options, design_figures, figures_text, outputs_text,
-    parse_bounds, springs_text, torque_plot, write_config)
+    parse_bounds, torque_plot, write_config)
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.design.configurations import (

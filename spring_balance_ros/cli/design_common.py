@@ -105,19 +105,6 @@ def torque_plot(problem: DesignProblem, springs: Sequence[Spring], args: argpars
     return str(plot_torque_sweep(sweep, Path(args.plot) / name, title=title))
 
 
-def springs_text(springs: Sequence[dict[str, Any]]) -> str:
-    """The springs of a result as a table (law, strength, both attachments)."""
-    def where(attachment: dict[str, Any], distance: str, angle: str) -> str:
-        if 'point' in attachment:
-            return f'{attachment["link"]} {attachment["point"]}'
-        return f'{attachment["link"]} {attachment[distance]:.6g} m @ {attachment[angle]:g} deg'
-    rows = [[spring['name'], spring['law'],
-             float(spring.get('stiffness', spring.get('force', spring.get('charge_pressure')))),
-             where(spring['proximal'], 'a', 'alpha_deg'), where(spring['distal'], 'b', 'beta_deg')]
-            for spring in springs]
-    return format_table(['spring', 'law', 'k (N/m) / F', 'proximal', 'distal'], rows)
-
-
 def figures_text(result: dict[str, Any], residual_key: str = 'max_abs_residual') -> str:
     """Per joint Z and the residual; then the efficiency index line."""
     rows = [[joint, z, residual] for joint, z, residual in zip(

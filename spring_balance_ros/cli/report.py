@@ -8,10 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from spring_balance_ros.cli.common import format_table, InputError, parse_numbers
+from spring_balance_ros.cli.common import format_table, InputError, parse_numbers, springs_text
+from spring_balance_ros.cli.design_common import torque_plot
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.core.workspace import DEFAULT_STEP_DEG, summarise_workspace
+from spring_balance_ros.design.problem import DesignProblem
+from spring_balance_ros.design.sweeps import DIAGONAL
 
 COMMAND = 'report'
 HELP = 'report the balance, counter-torque and efficiency of a config'
@@ -25,6 +28,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--deg', action='store_true', help='--at angles are in degrees')
     parser.add_argument('--step', type=float, default=DEFAULT_STEP_DEG, metavar='DEG',
                         help='workspace grid step in degrees (default: %(default)s)')
+    parser.add_argument('--plot', metavar='DIR',
+                        help='write torque_sweep.png into DIR: per joint, gravity torque, the '
+                             'gravity-balancing spring torque, internal and counter-torque')
+    parser.add_argument('--sweep-joint', default=DIAGONAL, metavar='JOINT',
+                        help='the plot sweeps this joint (others at 0), or every joint along '
+                             'the workspace diagonal (default: %(default)s)')
 
 
 def _finite_or_none(values: np.ndarray) -> list[float | None]:
@@ -55,6 +64,10 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         'split_excluded': dict(model.split_excluded),
         'spring_efficiency_undefined': model.spring_efficiency_reasons,
     }
+    if args.plot is not None:
+        problem = DesignProblem.from_source(config)
+        result['plots'] = [torque_plot(problem, model.springs, args,
+                                       title=f'{config.source}: torques along a sweep')]
     if args.at is not None:
         q = np.array(parse_numbers(args.at, option='--at', count=len(model.joint_names)))
         if args.deg:
@@ -84,19 +97,7 @@ def format_text(result: dict[str, Any]) -> str:
     if payload:
         lines.append(f'payload: {payload["mass"]:g} kg on {payload["link"]} at {payload["com"]}')
     lines.append('')
-    springs = []
-    for spring in result['springs']:
-        law = spring['law']
-        strength = spring.get('stiffness', spring.get('force', spring.get('charge_pressure')))
-        proximal, distal = spring['proximal'], spring['distal']
-
-        def where(attachment: dict[str, Any], distance: str, angle: str) -> str:
-            if 'point' in attachment:
-                return f'{attachment["link"]} {attachment["point"]}'
-            return f'{attachment["link"]} {attachment[distance]:g} m @ {attachment[angle]:g} deg'
-        springs.append([spring['name'], law, float(strength),
-                        where(proximal, 'a', 'alpha_deg'), where(distal, 'b', 'beta_deg')])
-    lines.append(format_table(['spring', 'law', 'k / F', 'proximal', 'distal'], springs))
+    lines.append(springs_text(result['springs']))
     lines.append('')
     header = ['joint', 'peak counter-torque Z (N m)', 'max |residual| (N m)',
               'max counter-torque (N m)']
@@ -123,4 +124,5 @@ def format_text(result: dict[str, Any]) -> str:
                      f'spring efficiency {efficiencies}')
     for name, reason in result['split_excluded'].items():
         lines.append(f'note: {name} left out of the split: {reason}')
+    lines.extend(f'wrote {path}' for path in result.get('plots', []))
     return '\n'.join(lines)

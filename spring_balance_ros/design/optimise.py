@@ -171,7 +171,7 @@ def spanned_joints(problem: DesignProblem) -> dict[str, int]:
     return {item.spring.name: len(item.path) - 1 for item in model.resolved}
 
 
-class _Evaluator:
+class CandidateEvaluator:
     """Balanced candidates at unit-box points, cached, with the best of each objective."""
 
     def __init__(self, problem: DesignProblem, vary: Sequence[Parameter],
@@ -390,7 +390,9 @@ class OptimiseResult:
 
 
 @dataclass(frozen=True, eq=False)
-class _Setup:
+class DesignSpace:
+    """What an optimisation varies and re-solves: the problem, the parameters, their bounds."""
+
     problem: DesignProblem
     vary: tuple[Parameter, ...]
     dependents: tuple[Parameter, ...]
@@ -398,10 +400,11 @@ class _Setup:
     dependent_bounds: np.ndarray
 
 
-def _setup(source: BalanceConfig | BalanceModel | DesignProblem, *,
-           vary: str | Sequence[str] | None, solve: str | Sequence[str] | None,
-           bounds: Mapping[str, tuple[float, float]] | None,
-           workspace_deg: Mapping[str, tuple[float, float]] | None) -> _Setup:
+def design_space(source: BalanceConfig | BalanceModel | DesignProblem, *,
+                 vary: str | Sequence[str] | None, solve: str | Sequence[str] | None,
+                 bounds: Mapping[str, tuple[float, float]] | None,
+                 workspace_deg: Mapping[str, tuple[float, float]] | None) -> DesignSpace:
+    """The varied and the re-solved (dependent) parameters of ``source`` with their bounds."""
     problem = DesignProblem.from_source(source, workspace_deg=workspace_deg)
     spans = spanned_joints(problem)
     vary_parameters = (parse_parameters(vary, problem.springs) if vary
@@ -422,8 +425,8 @@ def _setup(source: BalanceConfig | BalanceModel | DesignProblem, *,
     if infinite:
         raise ParameterError(f'give finite bounds for the varied {", ".join(infinite)} '
                              f'(--bound KEY=LOW:HIGH)')
-    return _Setup(problem, tuple(vary_parameters), tuple(dependents), vary_bounds,
-                  all_bounds[len(vary_parameters):])
+    return DesignSpace(problem, tuple(vary_parameters), tuple(dependents), vary_bounds,
+                       all_bounds[len(vary_parameters):])
 
 
 def optimise(
@@ -475,11 +478,13 @@ def optimise(
     """
     if grid_points < 2:
         raise ParameterError(f'grid points must be >= 2, got {grid_points}')
-    setup = _setup(source, vary=vary, solve=solve, bounds=bounds, workspace_deg=workspace_deg)
+    setup = design_space(source, vary=vary, solve=solve, bounds=bounds,
+                         workspace_deg=workspace_deg)
     problem = setup.problem
     goal = parse_objective(objective, problem, weights=weights)
-    evaluator = _Evaluator(problem, setup.vary, setup.dependents, setup.vary_bounds,
-                           setup.dependent_bounds, index_step_deg=index_step_deg, method=method)
+    evaluator = CandidateEvaluator(
+        problem, setup.vary, setup.dependents, setup.vary_bounds, setup.dependent_bounds,
+        index_step_deg=index_step_deg, method=method)
     initial = values_of(problem.springs, setup.vary)
     width = setup.vary_bounds[:, 1] - setup.vary_bounds[:, 0]
     initial_unit = np.where(width > 0, (initial - setup.vary_bounds[:, 0])
@@ -618,10 +623,12 @@ def pareto_front(
     """
     if len(objectives) != 2:
         raise ParameterError(f'a Pareto sweep needs two objectives, got {len(objectives)}')
-    setup = _setup(source, vary=vary, solve=solve, bounds=bounds, workspace_deg=workspace_deg)
+    setup = design_space(source, vary=vary, solve=solve, bounds=bounds,
+                         workspace_deg=workspace_deg)
     goals = tuple(parse_objective(name, setup.problem) for name in objectives)
-    evaluator = _Evaluator(setup.problem, setup.vary, setup.dependents, setup.vary_bounds,
-                           setup.dependent_bounds, index_step_deg=index_step_deg, method=method)
+    evaluator = CandidateEvaluator(
+        setup.problem, setup.vary, setup.dependents, setup.vary_bounds, setup.dependent_bounds,
+        index_step_deg=index_step_deg, method=method)
     units = _grid_points(len(setup.vary), grid_points, seed)
     total = units.shape[0] + weights_count
     costs = np.empty((units.shape[0], 2))

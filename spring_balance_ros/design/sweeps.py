@@ -30,7 +30,8 @@ from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.core.robot import Payload
 from spring_balance_ros.design.optimise import (
-    _Evaluator, _setup, default_dependents, DEFAULT_INDEX_STEP_DEG, Objective, spanned_joints)
+    CandidateEvaluator, default_dependents, DEFAULT_INDEX_STEP_DEG, design_space, Objective,
+    spanned_joints)
 from spring_balance_ros.design.parameters import (
     has_stiffness, link_length, Parameter, ParameterError, PLANAR_FIELDS)
 from spring_balance_ros.design.problem import DesignProblem
@@ -194,11 +195,12 @@ def parameter_sweep(
         raise ParameterError('a parameter sweep needs finite values')
     overrides = dict(bounds or {})
     overrides[parameter] = (float(values.min()), float(values.max()))
-    setup = _setup(source, vary=parameter, solve=solve, bounds=overrides,
-                   workspace_deg=workspace_deg)
+    setup = design_space(source, vary=parameter, solve=solve, bounds=overrides,
+                         workspace_deg=workspace_deg)
     (swept,) = setup.vary
-    evaluator = _Evaluator(setup.problem, setup.vary, setup.dependents, setup.vary_bounds,
-                           setup.dependent_bounds, index_step_deg=index_step_deg, method=method)
+    evaluator = CandidateEvaluator(
+        setup.problem, setup.vary, setup.dependents, setup.vary_bounds, setup.dependent_bounds,
+        index_step_deg=index_step_deg, method=method)
     low, high = setup.vary_bounds[0]
     width = high - low if high > low else 1.0
     count = values.size

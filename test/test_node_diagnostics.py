@@ -36,16 +36,22 @@ class Rig:
         """Publish about every 10 ms until ``reports`` more reports came; return the last.
 
         The first report may cover a period that began before the publishing; the later ones
-        cover publishing only.
+        cover publishing only. The last one must have evaluated a message: on a machine too
+        slow to publish one in a period, publishing goes on until a period has one.
         """
         self.diagnostics.clear()
         for _ in range(REPORT_WAIT_STEPS):
-            if len(self.diagnostics.messages) >= reports:
+            if len(self.diagnostics.messages) >= reports and evaluated(self.diagnostics.last):
                 break
             self.publisher.publish(joint_state_message(JOINTS, q))
             self.graph.spin_for(0.01)
         assert len(self.diagnostics.messages) >= reports, 'no diagnostics report came'
+        assert evaluated(self.diagnostics.last), 'no report evaluated a message'
         return self.diagnostics.last.status[0]
+
+
+def evaluated(report: DiagnosticArray) -> bool:
+    return int(values(report.status[0]).get('evaluated in period', '0')) > 0
 
 
 def values(status: DiagnosticStatus) -> dict[str, str]:
@@ -60,7 +66,7 @@ def test_ok_with_the_default_thresholds(graph: LocalGraph) -> None:
     assert status.hardware_id
     report = values(status)
     assert float(report['input rate [Hz]']) > 0.0  # its value depends on the machine's speed
-    assert int(report['evaluated in period']) > 0
+    assert int(report['evaluated in period']) > 0  # status_while_publishing waits for one
     assert float(report['max abs residual joint1 [N m]']) < 1.0
     for key in ('rms residual joint3 [N m]', 'max counter-torque joint2 [N m]',
                 'system efficiency', 'mean system efficiency', 'payload', 'springs in use',

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
 
 import numpy as np
 import pytest
@@ -22,6 +22,8 @@ from spring_balance_ros.node.node import default_config_path, LATCHED_QOS
 TOLERANCE = 1e-9
 JOINTS = ('joint1', 'joint2', 'joint3')
 Q = np.array([0.3, -0.6, 0.9])
+GRAVITY = 9.8  # m/s^2, config/default.yaml robot.gravity
+JOINT_OFFSETS = (0.36, 0.445)  # m: joint2 on link2, joint3 on link3 (config/juang2022_3dof.urdf)
 BROKEN_XML = '<robot name="broken"><link name="link1"></robot'
 WRONG_ROBOT = ('<robot name="other"><link name="base"/><link name="arm"/>'
                '<joint name="j" type="revolute"><parent link="base"/><child link="arm"/>'
@@ -46,12 +48,49 @@ def config_without_urdf(tmp_path: Path) -> Path:
     return path
 
 
+def outputs_after(graph: LocalGraph, echoes: Sequence[Echo[JointState]], publisher: Any,
+                  q: np.ndarray = Q) -> list[np.ndarray]:
+    """Publish joint states ``q``; each echo's output of that message (one more on every echo).
+
+    It must be the only output since the call began, and of this message (its stamp): every
+    output topic has one writer, reliable, so an output of an earlier message that should have
+    given none, however late, would come first and fail here.
+    """
+    counts = [len(echo.messages) for echo in echoes]
+    message = joint_state_message(JOINTS, q)
+    publisher.publish(message)
+    assert graph.spin_until(lambda: all(len(echo.messages) > count
+                                        for echo, count in zip(echoes, counts)), timeout_s=3.0)
+    for echo, count in zip(echoes, counts):
+        assert len(echo.messages) == count + 1, 'more than one output'
+        assert echo.last.header.stamp == message.header.stamp, 'an earlier output came first'
+    return [np.asarray(echo.last.effort) for echo in echoes]
+
+
 def residual_after(graph: LocalGraph, residual: Echo[JointState], publisher: Any,
                    q: np.ndarray = Q) -> np.ndarray:
-    count = len(residual.messages)
-    publisher.publish(joint_state_message(JOINTS, q))
-    assert graph.spin_until(lambda: len(residual.messages) > count, timeout_s=3.0)
-    return np.asarray(residual.last.effort)
+    return outputs_after(graph, [residual], publisher, q)[0]
+
+
+def point_mass_torque(mass: float, q: np.ndarray, link: str,
+                      point: tuple[float, float, float]) -> np.ndarray:
+    """The torques that hold a point mass on the planar arm (tau = J^T m g), by hand.
+
+    The joints turn about -y, a positive angle lifting a link from +x towards +z (up), so at
+    joint u the torque is m g times the horizontal distance (x) from joint u's axis to the
+    point; the joints beyond the point's link carry none. ``link`` is link2 to link4 (link2
+    turns with joint1), ``point`` in its frame; the geometry is that of the URDF.
+    """
+    angles = np.cumsum(q)  # each link's angle from +x
+    axes = [np.zeros(2)]  # (x, z) of the joint axes
+    for offset, angle in zip(JOINT_OFFSETS, angles):
+        axes.append(axes[-1] + offset * np.array([math.cos(angle), math.sin(angle)]))
+    frame = int(link.removeprefix('link')) - 2
+    cos, sin = math.cos(angles[frame]), math.sin(angles[frame])
+    x, _, z = point
+    position = axes[frame] + x * np.array([cos, sin]) + z * np.array([-sin, cos])
+    return np.array([mass * GRAVITY * (position[0] - axes[joint][0]) if joint <= frame else 0.0
+                     for joint in range(len(q))])
 
 
 def joint_io(graph: LocalGraph) -> tuple[Echo[JointState], Any]:
@@ -73,8 +112,8 @@ def test_robot_description_topic_and_a_broken_description_keeps_the_model(
     assert waiting.level_name == 'WARN' and 'robot_description' in waiting.message
     residual, publisher = joint_io(graph)
     publisher.publish(joint_state_message(JOINTS, Q))
-    graph.spin_for(0.1)
-    assert not residual.messages  # no model, no output
+    assert graph.spin_until(lambda: node.messages_received == 1)  # taken without a model
+    assert not residual.messages  # and no output: outputs_after below checks it did not come late
 
     description.publish(String(data=urdf_text))
     assert graph.spin_until(lambda: node.model is not None)
@@ -139,23 +178,36 @@ def test_robot_description_parameter_is_refused_when_the_config_has_a_urdf(
 
 
 def test_payload_parameters_change_the_model(graph: LocalGraph) -> None:
+    """The payload's change of the torques is that of a point mass (by hand) and of the core."""
     node = start_node(graph)
+    gravity = graph.echo(JointState, '/spring_balance/gravity_torque')
     residual, publisher = joint_io(graph)
     reference = load_config(default_config_path()).build_model()
-    np.testing.assert_allclose(residual_after(graph, residual, publisher),
-                               reference.evaluate(Q).residual_torque, atol=TOLERANCE)
+    unloaded = outputs_after(graph, [gravity, residual], publisher)
+    np.testing.assert_allclose(unloaded[1], reference.evaluate(Q).residual_torque,
+                               atol=TOLERANCE)
+    com = (0.2, 0.0, 0.01)
     result = node.set_parameters_atomically([
-        Parameter('payload.mass', value=2.5), Parameter('payload.com', value=[0.2, 0.0, 0.01])])
+        Parameter('payload.mass', value=2.5), Parameter('payload.com', value=list(com))])
     assert result.successful, result.reason
-    loaded = reference.with_payload(Payload('link4', 2.5, (0.2, 0.0, 0.01)))
-    np.testing.assert_allclose(residual_after(graph, residual, publisher),
-                               loaded.evaluate(Q).residual_torque, atol=TOLERANCE)
+    loaded = outputs_after(graph, [gravity, residual], publisher)
+    np.testing.assert_allclose(
+        loaded[1], reference.with_payload(Payload('link4', 2.5, com)).evaluate(Q).residual_torque,
+        atol=TOLERANCE)
+    for before, after in zip(unloaded, loaded):  # the springs are the same: residual as gravity
+        np.testing.assert_allclose(after - before, point_mass_torque(2.5, Q, 'link4', com),
+                                   rtol=0.0, atol=TOLERANCE)
     assert node.publish_diagnostics().value('payload') == 'link4: 2.5 kg at (0.2, 0, 0.01) m'
     result = node.set_parameters([Parameter('payload.link', value='link3')])[0]
     assert result.successful
-    moved = reference.with_payload(Payload('link3', 2.5, (0.2, 0.0, 0.01)))
-    np.testing.assert_allclose(residual_after(graph, residual, publisher),
-                               moved.evaluate(Q).residual_torque, atol=TOLERANCE)
+    moved = outputs_after(graph, [gravity, residual], publisher)
+    np.testing.assert_allclose(
+        moved[1], reference.with_payload(Payload('link3', 2.5, com)).evaluate(Q).residual_torque,
+        atol=TOLERANCE)
+    on_link3 = point_mass_torque(2.5, Q, 'link3', com)
+    assert on_link3[2] == 0.0 and abs(on_link3[1]) > 1.0
+    for before, after in zip(unloaded, moved):
+        np.testing.assert_allclose(after - before, on_link3, rtol=0.0, atol=TOLERANCE)
 
 
 @pytest.mark.parametrize('name, value, reason', [

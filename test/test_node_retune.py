@@ -1,12 +1,16 @@
 """``~/retune`` and ``auto_retune`` on a real in-process rclpy graph (issue 4, item 7).
 
-The oracle of a successful re-tune is the core: the published residual must equal the core's
-evaluation of the springs that ``design.retune`` finds for the same payload (1e-9), be about
-zero, and the attachments must be republished as those springs.
+A successful re-tune is checked twice. Its plumbing against the core: the published residual
+must equal the core's evaluation of the springs that ``design.retune`` (what the node calls)
+finds for the same payload (1e-9), and the attachments must be republished as those springs.
+Its result independently of the design code: the published attachments must be the second
+paper's Table 2 closed forms for Lambda3-1 (as test_design_retune checks them), and the
+residual about zero.
 """
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 import numpy as np
@@ -20,9 +24,12 @@ import yaml
 from conftest import NODE_TEST_DOMAIN_ID, start_node
 from spring_balance_ros.core import load_config, Payload, springs_to_yaml
 from spring_balance_ros.design.retune import retune
+from spring_balance_ros.node import node as node_module
 from spring_balance_ros.node.executors import runs_coroutine_callbacks
 from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
+from test_design_helpers import gravitational_pseudo_stiffness
+from test_design_retune import M2, M3, M4, R2, R3, R4
 
 TOLERANCE = 1e-9
 BALANCED = 1e-6  # N m: the re-tuned residual at any configuration
@@ -97,9 +104,33 @@ def assert_same_springs(yaml_text: str, springs: Any) -> None:
 
 
 def expected_springs(config: Any, mass: float) -> tuple[Any, ...]:
-    """What the design code finds for the payload, computed here independently of the node."""
+    """What ``design.retune`` finds for the payload on a model built here.
+
+    The node calls the same function, so this checks the plumbing (that the node re-tunes for
+    its payload and workspace, swaps in and publishes the result), not the design:
+    ``assert_table2`` is the independent check of the springs.
+    """
     payload = Payload(config.payload.link, mass, PAYLOAD_COM)
     return retune(config.build_model(), payload, workspace_deg=config.workspace_deg).springs
+
+
+def assert_table2(yaml_text: str, config: Any, mass: float) -> None:
+    """The published attachments are the second paper's Table 2 for Lambda3-1 (by hand).
+
+    A'14 = |G'13| / k14 (r1 = 1 m), B'14 = B'24 = |G'14| / |G'13| and
+    (AB)'34 = (k14 + k24) / k34 |G'14| / |G'13|, with the G' terms of the payload at link4's
+    CoM (``PAYLOAD_COM``, mid-link) as test_design_retune computes them.
+    """
+    published = {spring['name']: spring for spring in yaml.safe_load(yaml_text)['springs']}
+    k14, k24, k34 = (next(spring for spring in config.springs if spring.name == name)
+                     .law.stiffness for name in ('s14', 's24', 's34'))
+    _, g13, g14 = gravitational_pseudo_stiffness([R2, R3, R4], [M2, M3, M4], mass)
+    assert PAYLOAD_COM == (R4 / 2, 0.0, 0.0)
+    assert published['s14']['proximal']['a'] == pytest.approx(g13 / k14, rel=1e-9)   # A'14
+    assert published['s14']['distal']['b'] / R4 == pytest.approx(g14 / g13, rel=1e-9)  # B'14
+    assert published['s24']['distal']['b'] / R4 == pytest.approx(g14 / g13, rel=1e-9)  # B'24
+    ab34 = published['s34']['proximal']['a'] / R3 * published['s34']['distal']['b'] / R4
+    assert ab34 == pytest.approx((k14 + k24) / k34 * g14 / g13, rel=1e-9)           # (AB)'34
 
 
 def test_retune_brings_the_residual_back_to_zero(graph: LocalGraph, config: Any) -> None:
@@ -138,27 +169,41 @@ def check_retune_brings_the_residual_back_to_zero(rig: RetuneRig, config: Any) -
         assert np.max(np.abs(residual)) < BALANCED
     assert rig.graph.spin_until(lambda: len(rig.attachments.messages) == 2)
     assert_same_springs(rig.attachments.last.data, springs)
+    assert_table2(rig.attachments.last.data, config, mass)
     assert rig.node.publish_diagnostics().value('last re-tune').startswith('re-tuned')
 
 
-def test_joint_states_are_evaluated_while_a_retune_runs(graph: LocalGraph,
-                                                        config: Any) -> None:
+def test_joint_states_are_evaluated_while_a_retune_runs(
+        graph: LocalGraph, config: Any, monkeypatch: pytest.MonkeyPatch) -> None:
     """The re-tune awaits its worker thread in its own callback group: outputs go on meanwhile.
 
-    The re-tune solves over thousands of configurations (about 0.1 s or more); one joint state
-    is evaluated in well under a millisecond, so its output arrives before the answer.
+    The worker is held until the test lets it go, so the re-tune is running for certain while
+    a joint state is evaluated, however fast or slow the machine is.
     """
+    release = threading.Event()
+    compute = node_module.retune_springs
+
+    def held(*arguments: Any) -> Any:
+        release.wait(timeout=10.0)  # bounded: a node that blocks its executor fails, not hangs
+        return compute(*arguments)
+
+    monkeypatch.setattr(node_module, 'retune_springs', held)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
-    future = rig.client.call_async(Trigger.Request())
-    assert rig.graph.spin_until(lambda: rig.node.retune_running, timeout_s=10.0)
-    q = CONFIGURATIONS[1]
-    loaded = config.build_model().with_payload(Payload('link4', 6.0, PAYLOAD_COM))
-    np.testing.assert_allclose(rig.residual_at(q), loaded.evaluate(q).residual_torque,
-                               atol=TOLERANCE)  # the old springs, while the re-tune runs
-    assert not future.done()
+    try:
+        future = rig.client.call_async(Trigger.Request())
+        assert rig.graph.spin_until(lambda: rig.node.retune_running, timeout_s=10.0)
+        q = CONFIGURATIONS[1]
+        loaded = config.build_model().with_payload(Payload('link4', 6.0, PAYLOAD_COM))
+        np.testing.assert_allclose(rig.residual_at(q), loaded.evaluate(q).residual_torque,
+                                   atol=TOLERANCE)  # the old springs, while the re-tune runs
+        assert rig.node.retune_running and not future.done()
+    finally:
+        release.set()
     assert rig.graph.spin_until(future.done, timeout_s=60.0)
     assert future.result().success, future.result().message
+    assert rig.graph.spin_until(lambda: len(rig.attachments.messages) == 2)
+    assert_table2(rig.attachments.last.data, config, 6.0)
 
 
 def test_infeasible_retune_leaves_the_springs_unchanged(graph: LocalGraph,
@@ -175,10 +220,24 @@ def test_infeasible_retune_leaves_the_springs_unchanged(graph: LocalGraph,
     q = CONFIGURATIONS[0]
     np.testing.assert_allclose(rig.residual_at(q), loaded.evaluate(q).residual_torque,
                                atol=TOLERANCE)
-    rig.graph.spin_for(0.1)
-    assert len(rig.attachments.messages) == 1  # not republished
-    assert rig.attachments.last.data == springs_to_yaml(config.springs)
     assert rig.node.publish_diagnostics().value('last re-tune').startswith('failed: ')
+    check_next_retune_publishes_once(rig, config)
+
+
+def check_next_retune_publishes_once(rig: RetuneRig, config: Any, mass: float = 6.0) -> None:
+    """A feasible re-tune now republishes the attachments: the second message, the first new.
+
+    The attachments have one writer, reliable: had the springs been republished before, that
+    message, however late, would come before this one.
+    """
+    rig.set_payload_mass(mass)
+    response = rig.call_retune()
+    assert response.success, response.message
+    assert 's14.a 0.1 -> ' in response.message  # from the springs of the config
+    assert rig.graph.spin_until(lambda: len(rig.attachments.messages) >= 2)
+    assert [message.data for message in rig.attachments.messages] == [
+        springs_to_yaml(config.springs), springs_to_yaml(rig.node.model.springs)]
+    assert_table2(rig.attachments.last.data, config, mass)
 
 
 def test_auto_retune_follows_payload_changes(graph: LocalGraph, config: Any) -> None:
@@ -189,6 +248,7 @@ def test_auto_retune_follows_payload_changes(graph: LocalGraph, config: Any) -> 
                                     timeout_s=60.0)
         springs = expected_springs(config, mass)
         assert_same_springs(rig.attachments.last.data, springs)
+        assert_table2(rig.attachments.last.data, config, mass)
         retuned = config.build_model().with_payload(
             Payload('link4', mass, PAYLOAD_COM)).with_springs(springs)
         q = CONFIGURATIONS[1]
@@ -211,12 +271,20 @@ def test_failed_auto_retune_is_a_diagnostics_warning(graph: LocalGraph) -> None:
     assert 'auto_retune failed, springs unchanged' in report.message
 
 
-def test_without_auto_retune_a_payload_change_keeps_the_springs(graph: LocalGraph) -> None:
+def test_without_auto_retune_a_payload_change_keeps_the_springs(
+        graph: LocalGraph, config: Any) -> None:
+    """Only ``~/retune`` re-tunes: it finds the springs of the config and none running.
+
+    An automatic re-tune after the payload change would run when the executor next spins,
+    before the service request arrives: the call would then find one running (and fail), or
+    start from re-tuned springs (no ``s14.a 0.1 ->``), or come after a second attachments
+    message.
+    """
     rig = RetuneRig(graph)
     springs_before = rig.node.model.springs
     rig.set_payload_mass(4.0)
     rig.residual_at(CONFIGURATIONS[0])
-    rig.graph.spin_for(0.2)
     assert rig.node.model.springs == springs_before
     assert len(rig.attachments.messages) == 1
     assert rig.node.last_retune is None
+    check_next_retune_publishes_once(rig, config, 4.0)

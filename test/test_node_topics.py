@@ -14,8 +14,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 import pytest
 from rcl_interfaces.srv import SetParameters
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSPolicyKind, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
@@ -54,17 +55,24 @@ class Outputs:
     def count(self) -> int:
         return len(self.torques['residual_torque'].messages)
 
+    @property
+    def node(self) -> SpringBalanceNode:
+        return next(item for item in self.graph.executor.get_nodes()
+                    if isinstance(item, SpringBalanceNode))
+
     def send(self, message: JointState, *, expect_output: bool = True,
              publisher: Any = None) -> None:
-        """Publish; wait for one more output on every topic (or make sure none comes).
+        """Publish; wait for its output on every topic (or for the node to take it, if none).
 
-        Without output expected: wait until the node has taken the message, then long enough
-        for an output it published to arrive here, and check that none did.
+        With output expected, every topic must have exactly one more message and the torques
+        the stamp of ``message``: each topic has one reliable writer, so an output of an earlier
+        message that should have given none, however late, comes first and fails here. Without
+        output expected: wait until the node has taken the message; none may have come yet, and
+        the next expected output checks that none comes later.
         """
         before = {field: len(echo.messages) for field, echo in self.torques.items()}
         before_efficiency = len(self.efficiency.messages)
-        node = next(item for item in self.graph.executor.get_nodes()
-                    if isinstance(item, SpringBalanceNode))
+        node = self.node
         received = node.messages_received
         (publisher or self.publisher).publish(message)
         if expect_output:
@@ -72,10 +80,13 @@ class Outputs:
                 lambda: all(len(echo.messages) > before[field]
                             for field, echo in self.torques.items())
                 and len(self.efficiency.messages) > before_efficiency, timeout_s=3.0)
+            for field, echo in self.torques.items():
+                assert len(echo.messages) == before[field] + 1, field
+                assert echo.last.header.stamp == message.header.stamp, field
+            assert len(self.efficiency.messages) == before_efficiency + 1
         else:
             assert self.graph.spin_until(lambda: node.messages_received > received,
                                          timeout_s=3.0), 'the node never took the message'
-            self.graph.spin_for(0.1)
             assert self.count == before['residual_torque']
 
     def report(self, node: SpringBalanceNode) -> dict[str, str]:
@@ -192,28 +203,39 @@ def test_reliable_and_best_effort_publishers_are_both_received(
 
 
 def test_subscription_reliability_is_a_qos_override(graph: LocalGraph) -> None:
+    """A reliable subscription matches a reliable publisher and refuses a best-effort one.
+
+    The refusal is the best-effort publisher's offered-incompatible-QoS event (reliability),
+    which comes when it has discovered the subscription, not a subscription count read after
+    a wait (it is 0 before discovery too).
+    """
     node = start_node(graph, {'qos_overrides./joint_states.subscription.reliability':
                               'reliable'})
+    incompatible: list[Any] = []
+    best_effort = graph.helper.create_publisher(
+        JointState, 'joint_states', BEST_EFFORT,
+        event_callbacks=PublisherEventCallbacks(incompatible_qos=incompatible.append))
     reliable = graph.helper.create_publisher(JointState, 'joint_states', RELIABLE)
-    best_effort = graph.helper.create_publisher(JointState, 'joint_states', BEST_EFFORT)
-    assert graph.spin_until(lambda: reliable.get_subscription_count() > 0)
-    graph.spin_for(0.1)
+    assert graph.spin_until(lambda: reliable.get_subscription_count() > 0 and incompatible)
+    assert incompatible[-1].last_policy_kind == QoSPolicyKind.RELIABILITY
     assert best_effort.get_subscription_count() == 0  # a reliable reader ignores it
     assert node.get_parameter(
         'qos_overrides./joint_states.subscription.reliability').value == 'reliable'
 
 
 def test_evaluate_every_nth_message(graph: LocalGraph) -> None:
-    start_node(graph, {'evaluate_every': 3})
+    """Messages 0, 3 and 6 of 7 give outputs, and only they (the outputs keep their order)."""
+    node = start_node(graph, {'evaluate_every': 3})
     outputs = Outputs(graph)
-    for index in range(7):
-        outputs.publisher.publish(joint_state_message(JOINTS, [0.01 * index, 0.0, 0.0]))
-        graph.spin_for(0.03)
+    messages = [joint_state_message(JOINTS, [0.01 * index, 0.0, 0.0], stamp_ns=index + 1)
+                for index in range(7)]
+    for message in messages:
+        received = node.messages_received
+        outputs.publisher.publish(message)
+        assert graph.spin_until(lambda: node.messages_received > received, timeout_s=3.0)
     assert graph.spin_until(lambda: outputs.count == 3)
-    graph.spin_for(0.1)
-    assert outputs.count == 3
     stamps = [message.header.stamp for message in outputs.torques['residual_torque'].messages]
-    assert len({(stamp.sec, stamp.nanosec) for stamp in stamps}) == 3
+    assert stamps == [messages[index].header.stamp for index in (0, 3, 6)]
 
 
 def test_effort_command_in_the_configured_joint_order(graph: LocalGraph,
@@ -286,6 +308,7 @@ def test_infinite_position_is_dropped(graph: LocalGraph) -> None:
     outputs = Outputs(graph)
     outputs.send(joint_state_message(JOINTS, [0.1, -math.inf, 0.3]), expect_output=False)
     assert outputs.report(node)['dropped: non_finite'] == '1'
+    outputs.send(joint_state_message(JOINTS, [0.1, 0.2, 0.3]))  # the only output
 
 
 def test_no_exception_escapes_a_callback(graph: LocalGraph,

@@ -165,7 +165,7 @@ def test_lean_executor_serves_a_stream_and_the_parameters_and_timer_beside_it(
                 len(outputs.efficiency.messages)]
 
         assert graph.spin_until(lambda: counts() == [sent] * 6), (sent, counts())
-        assert graph.executor.hot_messages > 0
+        assert graph.executor.fast_path_available and graph.executor.hot_messages > 0
         stamps = [message.header.stamp.nanosec for message in outputs.torques[
             'residual_torque'].messages]
         assert stamps == list(range(1, sent + 1))

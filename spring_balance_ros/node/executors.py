@@ -94,6 +94,10 @@ class LeanExecutor(SingleThreadedExecutor):
     Everything runs on the spinning thread, one callback at a time, so nodes need no locks.
     Hot callbacks must be plain functions (not coroutines); their callback group is honoured.
     A spin may run more than one callback.
+
+    The fast path uses rclpy internals of Jazzy (rclpy 7: ``_rclpy.WaitSet``, the executor's
+    guard conditions, ``Subscription.handle.take_message``). Where one is missing
+    (``fast_path_available`` false), this executor is a plain ``SingleThreadedExecutor``.
     """
 
     def __init__(self, *, context: Context | None = None,
@@ -109,11 +113,18 @@ class LeanExecutor(SingleThreadedExecutor):
         self._last_hot = -math.inf
         #: Messages taken on the fast path so far (each callback may take more itself).
         self.hot_messages = 0
+        #: Whether this rclpy has what the fast path uses (else: SingleThreadedExecutor).
+        self.fast_path_available = (
+            hasattr(_rclpy, 'WaitSet') and hasattr(self, '_guard')
+            and hasattr(self, '_sigint_gc') and hasattr(self, '_is_shutdown')
+            and hasattr(Subscription, 'CallbackType'))
 
     # -- which subscriptions are hot ----------------------------------------------------------
 
     def _refresh_hot(self) -> None:
         """Re-read the nodes' hot subscriptions (after polls: nodes and entities may change)."""
+        if not self.fast_path_available:
+            return
         hot = []
         for node in self.get_nodes():
             live = node.subscriptions

@@ -26,10 +26,11 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile
 from sensor_msgs.msg import JointState
 
-from spring_balance_ros.node.executors import DEFAULT_EXECUTOR, make_executor
+from spring_balance_ros.node.executors import make_executor
 
 DISCOVERY_RANGE_VARIABLE = 'ROS_AUTOMATIC_DISCOVERY_RANGE'
 DOMAIN_ID_VARIABLE = 'ROS_DOMAIN_ID'
+GRAPH_EXECUTOR = 'single'
 MessageT = TypeVar('MessageT')
 NodeT = TypeVar('NodeT', bound=Node)
 
@@ -85,12 +86,14 @@ class LocalGraph:
     domain_id
         ROS domain of the context.
     executor
-        ``'lean'`` (default, as ``spring_balance_node`` spins), ``'single'`` or ``'events'``.
+        ``'single'`` (default), ``'lean'`` (as ``spring_balance_node`` spins) or ``'events'``.
+        Not ``'lean'`` by default: the echoes of a graph are not on its fast path, so it would
+        serve them only every ``LEAN_POLL_PERIOD_S`` (50 ms) while joint states flow.
     force_localhost
         Set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` even if it has another value.
     """
 
-    def __init__(self, domain_id: int, *, executor: str = DEFAULT_EXECUTOR,
+    def __init__(self, domain_id: int, *, executor: str = GRAPH_EXECUTOR,
                  force_localhost: bool = False) -> None:
         use_localhost_discovery(force=force_localhost)
         self.domain_id = domain_id

@@ -11,8 +11,11 @@ first ``--baseline-messages`` (its rate is per message and steady; ``0`` runs th
 million, about two and a half minutes here). Printed: messages per second of both and their
 ratio, where the bag tool's time goes and the evaluation's share of it, and the tool's resident
 memory during the run (flat: it does not grow with the bag). Targets (issue 5): ratio at least
-5, evaluation under a fifth of the total. Both runs share the machine with whatever else runs:
-the numbers are noisy, repeat a run before trusting a difference.
+5, evaluation under a fifth of the total. Then ``--csv``: the tool writing the CSV rows (no bag)
+with its numpy formatting (:mod:`spring_balance_ros.bag.csvtext`) and with the ``str`` /
+``repr`` per value it used before (the same text), rows per second of the CSV writing alone.
+All runs share the machine with whatever else runs: the numbers are noisy, repeat a run before
+trusting a difference.
 
 Usage::
 
@@ -32,7 +35,9 @@ import numpy as np
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
+from spring_balance_ros.bag import writer as bag_writer
 from spring_balance_ros.bag.analysis import analyse_input, AnalysisOptions
+from spring_balance_ros.bag.csvtext import python_rows
 from spring_balance_ros.bag.simulate import simulate_recording
 from spring_balance_ros.bag.topics import JOINT_STATE_FIELDS, output_topic_name, SYSTEM_EFFICIENCY
 from spring_balance_ros.core.config import load_config
@@ -101,6 +106,22 @@ def plain_loop(source: Path, target: Path, model, limit: int) -> tuple[int, floa
     return count, time.perf_counter() - started, evaluate_s
 
 
+def csv_run(source: Path, target: Path, model, *, per_value: bool) -> tuple[int, float, float]:
+    """The tool with ``--csv`` only; (rows, seconds writing the CSV, seconds in all)."""
+    formatter = bag_writer.format_rows
+    if per_value:  # the previous writer: str and repr per value
+        bag_writer.format_rows = python_rows
+    try:
+        with open(target, 'w', newline='') as stream:
+            bag_writer.CsvWriter(stream, model.joint_names)
+            started = time.perf_counter()
+            result = analyse_input(source, model, csv=stream)
+            total = time.perf_counter() - started
+    finally:
+        bag_writer.format_rows = formatter
+    return result.summary.evaluated, result.timings['csv'], total
+
+
 def main() -> None:
     """Run the benchmark and print the comparison."""
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
@@ -137,6 +158,9 @@ def main() -> None:
         limit = args.baseline_messages or args.messages
         count, plain_s, plain_eval_s = plain_loop(args.input, scratch / 'plain', model, limit)
         plain_rate = count / plain_s
+        csv_new = csv_run(args.input, scratch / 'numpy.csv', model, per_value=False)
+        csv_old = csv_run(args.input, scratch / 'repr.csv', model, per_value=True)
+        same_csv = _same_file(scratch / 'numpy.csv', scratch / 'repr.csv')
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
@@ -154,6 +178,20 @@ def main() -> None:
     print(f'bag tool time: {parts}')
     print(f'resident memory during the run: {min(samples):.0f} .. {max(samples):.0f} MB '
           f'(at the first chunk {samples[1] if len(samples) > 1 else samples[0]:.0f} MB)')
+    for name, (rows, csv_s, total_s) in (('numpy', csv_new), ('str/repr', csv_old)):
+        print(f'--csv, {name:8s} {rows / csv_s:10.0f} rows/s  ({rows} rows in {csv_s:.1f} s; '
+              f'the whole run {total_s:.1f} s)')
+    print(f'--csv speed-up: {csv_old[1] / csv_new[1]:.1f} x, the same file: {same_csv}')
+
+
+def _same_file(a: Path, b: Path) -> bool:
+    with open(a, 'rb') as first, open(b, 'rb') as second:
+        while True:
+            x, y = first.read(1 << 20), second.read(1 << 20)
+            if x != y:
+                return False
+            if not x:
+                return True
 
 
 if __name__ == '__main__':

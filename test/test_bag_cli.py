@@ -89,8 +89,8 @@ def test_bag_json_summary(recordings, capsys, tmp_path, default_model):
     energy = summary['energy']
     assert energy['without_springs'] > 50 * energy['with_springs'] > 0  # a balanced arm
     assert summary['outputs']['bags'] == [str(tmp_path / 'out')]
-    with Reader(tmp_path / 'out') as bag:
-        assert bag.message_count == 6 * 401
+    with Reader(tmp_path / 'out') as bag:  # six topics per message, the attachments once
+        assert bag.message_count == 6 * 401 + 1
 
 
 def test_jobs_merge_equals_a_single_run(recordings, capsys, tmp_path):
@@ -111,7 +111,7 @@ def test_jobs_merge_equals_a_single_run(recordings, capsys, tmp_path):
                                   str(tmp_path / 'two' / 'arm_b')]
     for path in outputs[1]['bags']:
         with Reader(path) as bag:
-            assert bag.message_count in (6 * 401, 6 * 241)
+            assert bag.message_count in (6 * 401 + 1, 6 * 241 + 1)
     # the merged numbers are those of the parts
     parts = [run_json(capsys, 'bag', path) for path in inputs]
     assert single['peak_abs_residual'] == np.maximum(

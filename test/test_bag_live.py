@@ -24,7 +24,8 @@ from rosbags.typesys import get_typestore, Stores
 from spring_balance_ros.bag.analysis import analyse_input
 from spring_balance_ros.bag.cdr import encode_joint_states
 from spring_balance_ros.bag.topics import (
-    evaluation_messages, JOINT_STATE_FIELDS, output_topic_name, SYSTEM_EFFICIENCY)
+    ATTACHMENTS, attachments_message, evaluation_messages, JOINT_STATE_FIELDS, output_topic_name,
+    SYSTEM_EFFICIENCY)
 from spring_balance_ros.bag.writer import write_raw_bag
 
 rclpy_serialization = pytest.importorskip('rclpy.serialization')
@@ -35,6 +36,7 @@ std_msgs = pytest.importorskip('std_msgs.msg')
 sensor_msgs = pytest.importorskip('sensor_msgs.msg')
 node_graph = pytest.importorskip('spring_balance_ros.node.graph')
 node_node = pytest.importorskip('spring_balance_ros.node.node')
+rclpy_qos = pytest.importorskip('rclpy.qos')
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -83,6 +85,20 @@ def test_evaluation_messages_are_the_nodes_messages(default_model, frame_id):
                        else 'sensor_msgs/msg/JointState')
             assert TYPESTORE.serialize_cdr(TYPESTORE.deserialize_cdr(data[0], msgtype),
                                            msgtype) == data[0]
+
+
+def test_the_attachments_are_the_nodes(tmp_path, default_model):
+    """The bag's attachments: the node's ``attachments_message`` for the model's springs."""
+    theirs = node_messages.attachments_message(default_model.springs)
+    ours = rclpy_serialization.deserialize_message(attachments_message(default_model.springs),
+                                                   std_msgs.String)
+    assert ours == theirs and ours.data.startswith('springs:')
+    raw, log, _ = drivers_recording(default_model.joint_names, 8)
+    write_raw_bag(tmp_path / 'in', '/joint_states', 'sensor_msgs/msg/JointState', log, raw)
+    analyse_input(tmp_path / 'in', default_model, output=tmp_path / 'out')
+    (written,) = read_outputs(tmp_path / 'out')[output_topic_name(ATTACHMENTS)]
+    assert rclpy_serialization.deserialize_message(written[1], std_msgs.String).data == (
+        theirs.data)
 
 
 def drivers_recording(joints, count: int = 60):
@@ -172,6 +188,10 @@ def test_the_running_node_publishes_what_the_bag_tool_writes(tmp_path, default_m
         echoes = {field: graph.echo(std_msgs.Float64 if field == SYSTEM_EFFICIENCY
                                     else sensor_msgs.JointState, output_topic_name(field))
                   for field in fields}
+        latched = rclpy_qos.QoSProfile(
+            depth=1, reliability=rclpy_qos.ReliabilityPolicy.RELIABLE,
+            durability=rclpy_qos.DurabilityPolicy.TRANSIENT_LOCAL)
+        attachments = graph.echo(std_msgs.String, output_topic_name(ATTACHMENTS), latched)
         publisher = graph.helper.create_publisher(sensor_msgs.JointState, '/joint_states', 10)
         assert graph.spin_until(lambda: publisher.get_subscription_count() > 0
                                 and all(graph.helper.count_publishers(output_topic_name(f))
@@ -193,8 +213,15 @@ def test_the_running_node_publishes_what_the_bag_tool_writes(tmp_path, default_m
             else:
                 graph.spin_for(0.02)
         graph.spin_for(0.3)
+        assert graph.spin_until(lambda: attachments.messages)
         published = {field: list(echo.messages) for field, echo in echoes.items()}
+        latched_text = [message.data for message in attachments.messages]
 
+    # the latched attachments the node published on start: the bag's, once
+    (bag_attachments,) = written[output_topic_name(ATTACHMENTS)]
+    assert bag_attachments[0] == written_times[0]
+    assert latched_text == [rclpy_serialization.deserialize_message(
+        bag_attachments[1], std_msgs.String).data]
     for field in fields:
         ours = [as_rclpy(field, data) for _, data in written[output_topic_name(field)]]
         assert len(published[field]) == len(ours) == summary.evaluated

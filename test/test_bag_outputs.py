@@ -66,10 +66,11 @@ def test_output_bag_matches_the_core_message_by_message(tmp_path, default_model,
     assert result.summary.complete
 
     assert (tmp_path / 'out' / 'out.mcap').is_file()  # an MCAP rosbag2, six typed topics
-    with Reader(tmp_path / 'out') as bag:
+    with Reader(tmp_path / 'out') as bag:  # and the latched attachments, once
         types = {c.topic: c.msgtype for c in bag.connections}
-        assert bag.message_count == 6 * COUNT
-    assert types == {output_topic_name(t.field): t.msgtype for t in OUTPUT_TOPICS}
+        assert bag.message_count == 6 * COUNT + 1
+    assert types == {**{output_topic_name(t.field): t.msgtype for t in OUTPUT_TOPICS},
+                     '/spring_balance/attachments': 'std_msgs/msg/String'}
 
     topics = read_back(tmp_path / 'out')
     for k in range(COUNT):

@@ -38,7 +38,7 @@ import numpy.typing as npt
 from spring_balance_ros.bag.cdr import decode_joint_states
 from spring_balance_ros.bag.merge import DEFAULT_MAX_ENTRIES, SKIP_REASONS, StreamMerger
 from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
-from spring_balance_ros.bag.topics import evaluation_messages
+from spring_balance_ros.bag.topics import attachments_message, evaluation_messages
 from spring_balance_ros.bag.writer import CsvWriter, OutputBag
 from spring_balance_ros.core.balance import BalanceModel, Evaluation
 
@@ -170,7 +170,8 @@ class InputResult:
     series : Series or None
         Present when ``options.series_buckets`` > 0.
     timings : dict of str to float
-        Seconds spent reading, decoding + merging, evaluating, encoding, writing.
+        Seconds spent reading, decoding + merging, evaluating, encoding, writing the bag, and
+        writing the CSV rows.
     """
 
     summary: InputSummary
@@ -434,7 +435,8 @@ def analyse_input(
     index : int
         The input's position among several (the CSV ``input`` column).
     output : str or Path, optional
-        Write the node's topics into this new MCAP bag.
+        Write the node's topics into this new MCAP bag, with the latched ``attachments`` of
+        ``model.springs`` once (see :class:`~spring_balance_ros.bag.writer.OutputBag`).
     csv : text stream, optional
         Append one row per evaluated message (without a header line).
     progress : callable, optional
@@ -454,7 +456,7 @@ def analyse_input(
         When ``output`` cannot be created.
     """
     options = options or AnalysisOptions()
-    timings = dict.fromkeys(('read', 'decode', 'evaluate', 'encode', 'write'), 0.0)
+    timings = dict.fromkeys(('read', 'decode', 'evaluate', 'encode', 'write', 'csv'), 0.0)
     clock = time.perf_counter
     joints = model.joint_names
     with BagReader(path) as bag:
@@ -464,7 +466,8 @@ def analyse_input(
         buckets = (_Buckets(len(SERIES_FIELDS) * len(joints) + 1, options.series_buckets)
                    if options.series_buckets > 0 else None)
         csv_writer = CsvWriter(csv, joints, header=False) if csv is not None else None
-        out = OutputBag(output) if output is not None else None
+        out = (OutputBag(output, attachments=attachments_message(model.springs))
+               if output is not None else None)
         first_log: int | None = None
         try:
             chunks = bag.chunks(options.topic, chunk_size=options.chunk_size)
@@ -480,6 +483,8 @@ def analyse_input(
                 evaluated_at = clock()
                 timings['decode'] += evaluated_at - decoded_at
                 totals.count(len(chunk), chunk.log_time, merged.skipped, merged.details)
+                if out is not None and len(chunk):
+                    out.saw(int(chunk.log_time[0]))
                 rows = merged.row
                 if rows.size:
                     evaluation = model.evaluate_batch(merged.positions)
@@ -496,7 +501,11 @@ def analyse_input(
                             [getattr(evaluation, name) for name in SERIES_FIELDS]
                             + [evaluation.system_efficiency]))
                     if csv_writer is not None:
+                        started_csv = clock()
                         csv_writer.write(index, log_ns, sec, nanosec, evaluation)
+                        csv_s = clock() - started_csv
+                        timings['csv'] += csv_s
+                        encoded_at += csv_s  # not counted as encoding below
                     if out is not None:
                         frame_id: str | list[str] = (
                             batch.groups[0].layout.frame_id if len(batch.groups) == 1

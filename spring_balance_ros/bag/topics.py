@@ -4,42 +4,51 @@ The live node publishes, for every JointState it evaluates, ``~/gravity_torque``
 ``~/spring_torque``, ``~/residual_torque``, ``~/counter_torque`` and ``~/joint_efficiency`` as
 ``sensor_msgs/msg/JointState`` (``name`` = the model joints in model order, the values in
 ``effort``, ``position`` and ``velocity`` empty, the header -- stamp and frame_id -- copied from
-the input) and ``~/system_efficiency`` as ``std_msgs/msg/Float64``. The bag tool writes exactly
-those messages under :data:`OUTPUT_NAMESPACE`.
+the input) and ``~/system_efficiency`` as ``std_msgs/msg/Float64``; and, latched (transient
+local), ``~/attachments``: a ``std_msgs/msg/String`` with the YAML of the springs in use. The bag
+tool writes exactly those messages under :data:`OUTPUT_NAMESPACE` (the attachments once per bag,
+:func:`attachments_message`).
 
 :func:`evaluation_messages` is the single place where that conversion happens. The node can
 call it too and publish the bytes as they are (rclpy's ``Publisher.publish`` accepts a
 serialised message), which makes the live and offline outputs equal by construction.
 
-Only numpy and the standard library are used here (no rclpy).
+Only numpy, the standard library and the core are used here (no rclpy).
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+import struct
 from typing import Final
 
 import numpy as np
 import numpy.typing as npt
 
 from spring_balance_ros.bag.cdr import encode_float64, encode_joint_states
+from spring_balance_ros.core.attachments import Spring
 from spring_balance_ros.core.balance import Evaluation
+from spring_balance_ros.core.config import springs_to_yaml
 
 __all__ = [
+    'ATTACHMENTS',
     'FLOAT64',
     'JOINT_STATE',
     'JOINT_STATE_FIELDS',
     'OUTPUT_NAMESPACE',
     'OUTPUT_TOPICS',
+    'STRING',
     'SYSTEM_EFFICIENCY',
     'OutputTopic',
+    'attachments_message',
     'evaluation_messages',
     'output_topic_name',
 ]
 
 JOINT_STATE: Final = 'sensor_msgs/msg/JointState'
 FLOAT64: Final = 'std_msgs/msg/Float64'
+STRING: Final = 'std_msgs/msg/String'
 #: Where the bag tool writes the node's topics (the node's default name is ``spring_balance``).
 OUTPUT_NAMESPACE: Final = '/spring_balance'
 #: Evaluation fields published as JointState, each on the topic of the same name.
@@ -52,6 +61,10 @@ JOINT_STATE_FIELDS: Final = (
 )
 #: The Evaluation field published as Float64.
 SYSTEM_EFFICIENCY: Final = 'system_efficiency'
+#: The node's latched String topic with the YAML of the springs in use.
+ATTACHMENTS: Final = 'attachments'
+#: CDR encapsulation header of little-endian plain CDR.
+_CDR_LITTLE_ENDIAN: Final = b'\x00\x01\x00\x00'
 
 
 @dataclass(frozen=True)
@@ -123,3 +136,13 @@ def evaluation_messages(
     efficiency = np.asarray(evaluation.system_efficiency, dtype=np.float64).reshape(-1)
     out[SYSTEM_EFFICIENCY] = encode_float64(efficiency if rows is None else efficiency[rows])
     return out
+
+
+def attachments_message(springs: Sequence[Spring]) -> bytes:
+    """Serialise the node's ``~/attachments`` message for these springs (little-endian CDR).
+
+    A ``std_msgs/msg/String`` whose ``data`` is :func:`~spring_balance_ros.core.config.
+    springs_to_yaml` of the springs: what the node publishes for the same springs.
+    """
+    text = springs_to_yaml(springs).encode('utf-8') + b'\x00'
+    return _CDR_LITTLE_ENDIAN + struct.pack('<I', len(text)) + text

@@ -2,10 +2,11 @@
 
 :class:`OutputBag` is a rosbag2 (MCAP, rosbags' writer, ROS 2 Jazzy message definitions) with
 the node's topics under ``/spring_balance/``: for each evaluated input message, one message per
-output topic with the input's log time and header. :class:`CsvWriter` streams one row per
-evaluated message. :func:`write_raw_bag` writes already serialised messages of one topic (the
-tests use it); :func:`open_writer` and :func:`write_messages` are the pieces all of them (and the
-simulator) share.
+output topic with the input's log time and header, and once per bag the latched
+``attachments`` (offered QoS :data:`LATCHED_QOS`, so that players latch it).
+:class:`CsvWriter` streams one row per evaluated message. :func:`write_raw_bag` writes already
+serialised messages of one topic (the tests use it); :func:`open_writer` and
+:func:`write_messages` are the pieces all of them (and the simulator) share.
 
 rosbags' ``Writer.write`` costs about 4 us per message (a ``BytesIO`` per record), which made
 writing six output messages per input the largest part of a bag analysis. For rosbags' MCAP
@@ -29,18 +30,23 @@ from typing import Any, Final, TextIO
 
 import numpy as np
 import numpy.typing as npt
+from rosbags.interfaces import (
+    Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime)
 from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
 from rosbags.rosbag2.enums import CompressionMode
 from rosbags.rosbag2.storage_mcap import McapWriter, PendingChunk
 from rosbags.typesys import get_typestore, Stores
 
-from spring_balance_ros.bag.topics import OUTPUT_NAMESPACE, output_topic_name, OUTPUT_TOPICS
+from spring_balance_ros.bag.csvtext import format_rows
+from spring_balance_ros.bag.topics import (
+    ATTACHMENTS, OUTPUT_NAMESPACE, output_topic_name, OUTPUT_TOPICS, STRING)
 from spring_balance_ros.core.balance import Evaluation
 from spring_balance_ros.core.errors import OutputError
 
 __all__ = [
     'CSV_FIELDS',
     'CsvWriter',
+    'LATCHED_QOS',
     'OutputBag',
     'OutputError',
     'open_writer',
@@ -55,6 +61,17 @@ CSV_FIELDS: Final = ('position', 'gravity_torque', 'spring_torque', 'residual_to
                      'counter_torque', 'joint_efficiency')
 _EVALUATION_FIELD: Final = {'position': 'positions'}
 _STORAGES: Final = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+#: rmw's RMW_DURATION_INFINITE as rosbag2 writes it (sec, nsec).
+_INFINITE: Final = QosTime(9223372036, 854775807)
+#: The offered QoS of the node's ``~/attachments`` publisher (the node's ``LATCHED_QOS``:
+#: keep last 1, reliable, transient local; the other policies rmw's defaults), recorded in the
+#: output bag's connection the way ``ros2 bag record`` records a publisher's offer. rosbags
+#: writes it in Jazzy's form (metadata version 9: policy names, ``sec``/``nsec`` durations) in
+#: ``metadata.yaml`` and in the MCAP channel's ``offered_qos_profiles``; ``ros2 bag play``
+#: re-offers transient local, and Foxglove and PlotJuggler treat the topic as latched.
+LATCHED_QOS: Final = Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE,
+                         QosDurability.TRANSIENT_LOCAL, _INFINITE, _INFINITE,
+                         QosLiveliness.AUTOMATIC, _INFINITE, False)
 
 
 def open_writer(path: str | Path, storage: str = 'mcap') -> Writer:
@@ -255,12 +272,21 @@ def write_messages(writer: Writer, connections: Sequence[Any], log_time: npt.Arr
 class OutputBag:
     """A new MCAP rosbag2 holding the node's output topics.
 
+    For each evaluated input message, one message per output topic (:meth:`write`); and once,
+    when ``attachments`` is given, the node's latched ``attachments`` topic
+    (``std_msgs/msg/String``, offered QoS :data:`LATCHED_QOS`) at the log time of the first
+    evaluated message -- or, when no message was evaluated, of the first input message
+    (:meth:`saw`), else 0.
+
     Parameters
     ----------
     path : str or Path
         The bag directory to create (it must not exist).
     namespace : str
         Where the topics go (default ``/spring_balance``).
+    attachments : bytes, optional
+        The serialised attachments message
+        (:func:`spring_balance_ros.bag.topics.attachments_message`).
 
     Raises
     ------
@@ -268,7 +294,8 @@ class OutputBag:
         When the bag cannot be created.
     """
 
-    def __init__(self, path: str | Path, *, namespace: str = OUTPUT_NAMESPACE) -> None:
+    def __init__(self, path: str | Path, *, namespace: str = OUTPUT_NAMESPACE,
+                 attachments: bytes | None = None) -> None:
         self.path = Path(path)
         typestore = get_typestore(Stores.ROS2_JAZZY)
         self._writer = open_writer(self.path, 'mcap')
@@ -278,7 +305,23 @@ class OutputBag:
         self._connections = tuple(
             self._writer.add_connection(name, topic.msgtype, typestore=typestore)
             for name, topic in zip(self.topics, OUTPUT_TOPICS, strict=True))
+        self.attachments_topic = output_topic_name(ATTACHMENTS, namespace=namespace)
+        self._attachments = attachments
+        self._attachments_connection = None if attachments is None else (
+            self._writer.add_connection(self.attachments_topic, STRING, typestore=typestore,
+                                        offered_qos_profiles=[LATCHED_QOS]))
+        self._first_input_ns: int | None = None
         self.count = 0
+
+    def saw(self, log_time: int) -> None:
+        """Note an input message's log time (the first one is kept for the attachments)."""
+        if self._first_input_ns is None:
+            self._first_input_ns = int(log_time)
+
+    def _write_attachments(self, log_time: int) -> None:
+        if self._attachments is not None:
+            self._writer.write(self._attachments_connection, log_time, self._attachments)
+            self._attachments = None
 
     def write(self, log_time: npt.ArrayLike, messages: Mapping[str, Sequence[bytes]]) -> None:
         """Write one message per output topic for each input message.
@@ -290,15 +333,20 @@ class OutputBag:
         messages : mapping of field to sequence of N bytes
             What :func:`spring_balance_ros.bag.topics.evaluation_messages` returns.
         """
-        times = np.asarray(log_time, dtype=np.int64)
+        times = np.asarray(log_time, dtype=np.int64).reshape(-1)
+        if times.shape[0]:
+            self._write_attachments(int(times[0]))
         # time order, the topics of one input message together
         write_messages(self._writer, self._connections, times,
                        [messages[field] for field in self.fields])
         self.count += times.shape[0]
 
     def close(self) -> None:
-        """Finish the bag (index, footer and metadata.yaml)."""
-        self._writer.close()
+        """Finish the bag (the attachments if not written yet, index, footer, metadata.yaml)."""
+        try:
+            self._write_attachments(self._first_input_ns or 0)
+        finally:
+            self._writer.close()
 
     def __enter__(self) -> OutputBag:
         """Return the bag."""
@@ -355,7 +403,9 @@ class CsvWriter:
 
     Columns: ``input`` (index of the input), ``log_time_ns``, ``stamp_sec``,
     ``stamp_nanosec``, then ``<field>.<joint>`` for each of :data:`CSV_FIELDS` and joint, then
-    ``system_efficiency``.
+    ``system_efficiency``. Integers as ``str`` writes them, floats as ``repr`` does (the shortest
+    text that reads back as the same double), a chunk at a time with numpy
+    (:func:`spring_balance_ros.bag.csvtext.format_rows`).
 
     Parameters
     ----------
@@ -396,7 +446,4 @@ class CsvWriter:
         floats = np.column_stack([getattr(evaluation, _EVALUATION_FIELD.get(field, field))
                                   for field in CSV_FIELDS]
                                  + [evaluation.system_efficiency])
-        text_int = [','.join(map(str, row)) for row in integers.tolist()]
-        text_float = [','.join(map(repr, row)) for row in floats.tolist()]
-        rows = zip(text_int, text_float, strict=True)
-        self.stream.write(''.join(f'{a},{b}\n' for a, b in rows))
+        self.stream.write(format_rows(integers, floats))

@@ -21,20 +21,18 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 import json
-import math
 from pathlib import Path
 from typing import Any, Final
 
 import numpy as np
 
 from spring_balance_ros.bag.analysis import Series
-from spring_balance_ros.core.errors import SpringBalanceError
+from spring_balance_ros.core.errors import OutputError
+from spring_balance_ros.jsonable import json_safe
 
 __all__ = [
     'PLOT_NAMES',
     'SUMMARY_NAME',
-    'ReportError',
-    'json_safe',
     'make_directory',
     'plot_inputs',
     'plot_series',
@@ -46,32 +44,15 @@ SUMMARY_NAME: Final = 'summary.json'
 _DPI: Final = 110
 
 
-class ReportError(SpringBalanceError):
-    """The report folder cannot be created or written."""
-
-
-def json_safe(value: Any) -> Any:
-    """Return ``value`` with numpy types made plain and non-finite floats made None."""
-    if isinstance(value, Mapping):
-        return {str(key): json_safe(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(item) for item in value]
-    if hasattr(value, 'tolist'):
-        return json_safe(value.tolist())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
-
-
 def make_directory(directory: str | Path) -> Path:
     """Create the report folder (and parents) and return it."""
     path = Path(directory)
     try:
         path.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise ReportError(f'{path}: cannot create the report folder: {err.strerror}') from None
+        raise OutputError(f'{path}: cannot create the report folder: {err.strerror}') from None
     if not path.is_dir():
-        raise ReportError(f'{path}: not a folder')
+        raise OutputError(f'{path}: not a folder')
     return path
 
 
@@ -83,7 +64,7 @@ def write_summary(directory: str | Path, summary: Mapping[str, Any]) -> Path:
             json.dump(json_safe(summary), stream, indent=2, allow_nan=False)
             stream.write('\n')
     except OSError as err:
-        raise ReportError(f'{path}: cannot write: {err.strerror}') from None
+        raise OutputError(f'{path}: cannot write: {err.strerror}') from None
     return path
 
 
@@ -135,7 +116,7 @@ def plot_series(
         try:
             figure.savefig(path, dpi=_DPI)
         except OSError as err:
-            raise ReportError(f'{path}: cannot write: {err.strerror}') from None
+            raise OutputError(f'{path}: cannot write: {err.strerror}') from None
         written.append(path)
 
     joints = len(joint_names)

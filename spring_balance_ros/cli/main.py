@@ -20,12 +20,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
-import math
 import sys
 from typing import Any, Sequence
 
 from spring_balance_ros import __version__
 from spring_balance_ros.core.errors import SpringBalanceError
+from spring_balance_ros.jsonable import json_safe
 
 SUBCOMMAND_MODULES = (
     'spring_balance_ros.cli.report',
@@ -39,19 +39,6 @@ SUBCOMMAND_MODULES = (
 
 EXIT_OK = 0
 EXIT_BAD_INPUT = 2
-
-
-def _json_safe(value: Any) -> Any:
-    """Return ``value`` with numpy types made plain and non-finite floats made ``None``."""
-    if isinstance(value, dict):
-        return {str(key): _json_safe(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(item) for item in value]
-    if hasattr(value, 'tolist'):
-        return _json_safe(value.tolist())
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 class OneLineErrorParser(argparse.ArgumentParser):
@@ -99,7 +86,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f'spring_balance {args.command}: interrupted', file=sys.stderr)
         return 130
     if args.json:
-        json.dump(_json_safe(result), sys.stdout, indent=2, allow_nan=False)
+        json.dump(json_safe(result), sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write('\n')
     else:
         sys.stdout.write(module.format_text(result).rstrip('\n') + '\n')

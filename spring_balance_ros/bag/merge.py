@@ -39,6 +39,11 @@ import numpy as np
 import numpy.typing as npt
 
 from spring_balance_ros.bag.cdr import JointStateBatch, JointStateLayout
+# the node's rules: the same reason strings and the same default bound
+from spring_balance_ros.node.joint_state_merger import (
+    check_counts, DEFAULT_MAX_ENTRIES, name_layout, NameLayout, REASON_DUPLICATE_NAMES,
+    REASON_EMPTY, REASON_LENGTH_MISMATCH, REASON_NON_FINITE, REASON_TOO_MANY_ENTRIES,
+    REASON_UNKNOWN_NAMES, Rejection, shorten_names)
 
 __all__ = [
     'DEFAULT_MAX_ENTRIES',
@@ -48,34 +53,18 @@ __all__ = [
 ]
 
 MALFORMED_CDR: Final = 'malformed_cdr'
-TOO_MANY_ENTRIES: Final = 'too_many_entries'
-EMPTY: Final = 'empty'
-LENGTH_MISMATCH: Final = 'length_mismatch'
-DUPLICATE_NAMES: Final = 'duplicate_names'
-UNKNOWN_NAMES: Final = 'unknown_names'
-NON_FINITE: Final = 'non_finite'
 MISSING_JOINTS: Final = 'missing_joints'
 #: Every reason a message is not evaluated (stable strings: summary keys).
 SKIP_REASONS: Final = (
     MALFORMED_CDR,
-    EMPTY,
-    TOO_MANY_ENTRIES,
-    LENGTH_MISMATCH,
-    DUPLICATE_NAMES,
-    UNKNOWN_NAMES,
-    NON_FINITE,
+    REASON_EMPTY,
+    REASON_TOO_MANY_ENTRIES,
+    REASON_LENGTH_MISMATCH,
+    REASON_DUPLICATE_NAMES,
+    REASON_UNKNOWN_NAMES,
+    REASON_NON_FINITE,
     MISSING_JOINTS,
 )
-#: As the node's ``joint_states.max_entries`` default.
-DEFAULT_MAX_ENTRIES: Final = 512
-_SHOWN: Final = 5
-
-
-def _shorten(names: Sequence[str]) -> str:
-    shown = ', '.join(repr(name) for name in names[:_SHOWN])
-    if len(names) > _SHOWN:
-        shown += f' and {len(names) - _SHOWN} more'
-    return shown
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,12 +92,6 @@ class MergedChunk:
     details: dict[str, str]
 
 
-@dataclass(frozen=True)
-class _Accepted:
-    model_index: npt.NDArray[np.intp]
-    column: npt.NDArray[np.intp]
-
-
 class StreamMerger:
     """The merged joint state of a recording, advanced one decoded chunk at a time.
 
@@ -128,40 +111,22 @@ class StreamMerger:
         self.max_entries = int(max_entries)
         self._index = {name: k for k, name in enumerate(self.joint_names)}
         self._state = np.full(len(self.joint_names), np.nan)
-        self._layouts: dict[JointStateLayout, _Accepted | tuple[str, str]] = {}
+        self._layouts: dict[JointStateLayout, NameLayout | Rejection] = {}
 
     @property
     def state(self) -> npt.NDArray[np.float64]:
         """Return a copy of the merged positions (NaN for joints without a value yet)."""
         return self._state.copy()
 
-    def _layout(self, layout: JointStateLayout) -> _Accepted | tuple[str, str]:
-        """Accept a layout (which columns hold model joints) or reject it with a reason."""
+    def _layout(self, layout: JointStateLayout) -> NameLayout | Rejection:
+        """Accept a layout (which columns hold model joints) or reject it, by the node's rules."""
         cached = self._layouts.get(layout)
         if cached is not None:
             return cached
-        names = layout.names
-        n_names, n_position = len(names), layout.n_position
-        result: _Accepted | tuple[str, str]
-        if n_names > self.max_entries or n_position > self.max_entries:
-            result = (TOO_MANY_ENTRIES, f'{n_names} names and {n_position} positions, more than '
-                                        f'the {self.max_entries} accepted')
-        elif n_names == 0 and n_position == 0:
-            result = (EMPTY, 'no names and no positions')
-        elif n_names != n_position:
-            result = (LENGTH_MISMATCH, f'{n_names} names but {n_position} positions')
-        elif len(set(names)) != n_names:
-            duplicates = sorted(name for name, count in Counter(names).items() if count > 1)
-            result = (DUPLICATE_NAMES, f'joint(s) named more than once: {_shorten(duplicates)}')
-        else:
-            pairs = sorted((self._index[name], column) for column, name in enumerate(names)
-                           if name in self._index)
-            if not pairs:
-                result = (UNKNOWN_NAMES, f'none of the names {_shorten(names)} is a model joint '
-                                         f'(model joints: {_shorten(self.joint_names)})')
-            else:
-                result = _Accepted(np.array([p[0] for p in pairs], dtype=np.intp),
-                                   np.array([p[1] for p in pairs], dtype=np.intp))
+        result = check_counts(len(layout.names), layout.n_position,
+                              max_entries=self.max_entries, setting='--max-entries')
+        if result is None:
+            result = name_layout(layout.names, self._index, self.joint_names)
         if len(self._layouts) >= 256:  # a publisher with ever new names cannot grow it
             self._layouts.clear()
         self._layouts[layout] = result
@@ -192,29 +157,28 @@ class StreamMerger:
         accepted = np.zeros(n, dtype=bool)
         for group in batch.groups:
             layout = self._layout(group.layout)
-            if not isinstance(layout, _Accepted):
-                reason, detail = layout
-                skipped[reason] += len(group)
-                details.setdefault(reason, detail)
+            if isinstance(layout, Rejection):
+                skipped[layout.reason] += len(group)
+                details.setdefault(layout.reason, layout.detail)
                 continue
-            values = group.position[:, layout.column]
-            speeds = (group.velocity[:, layout.column]
+            values = group.position[:, layout.message_columns]
+            speeds = (group.velocity[:, layout.message_columns]
                       if group.layout.n_velocity == len(group.layout.names) else None)
             finite = np.isfinite(values).all(axis=1)
             rows = group.index
             if not finite.all():
                 bad = int(np.flatnonzero(~finite)[0])
-                names = [self.joint_names[k] for k, v in zip(layout.model_index, values[bad])
+                names = [self.joint_names[k] for k, v in zip(layout.model_indices, values[bad])
                          if not np.isfinite(v)]
-                skipped[NON_FINITE] += int((~finite).sum())
-                details.setdefault(NON_FINITE,
-                                   f'non-finite position for joint(s) {_shorten(names)}')
+                skipped[REASON_NON_FINITE] += int((~finite).sum())
+                details.setdefault(REASON_NON_FINITE,
+                                   f'non-finite position for joint(s) {shorten_names(names)}')
                 rows, values = rows[finite], values[finite]
                 speeds = None if speeds is None else speeds[finite]
             if rows.size == 0:
                 continue
             accepted[rows] = True
-            target = np.ix_(rows, layout.model_index)
+            target = np.ix_(rows, layout.model_indices)
             update[target] = values
             if speeds is not None:
                 velocity[target] = speeds
@@ -235,7 +199,8 @@ class StreamMerger:
             missing = [name for name, value in zip(self.joint_names, merged[incomplete])
                        if np.isnan(value)]
             skipped[MISSING_JOINTS] += int((~complete).sum())
-            details.setdefault(MISSING_JOINTS, f'no position yet for joint(s) {_shorten(missing)}')
+            details.setdefault(MISSING_JOINTS,
+                               f'no position yet for joint(s) {shorten_names(missing)}')
         rows = taken[complete]
         return MergedChunk(
             row=rows.astype(np.int64),

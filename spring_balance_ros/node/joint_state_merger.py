@@ -29,7 +29,7 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
-from typing import Sequence, Union
+from typing import Mapping, Sequence, Union
 
 import numpy as np
 
@@ -69,7 +69,7 @@ class Rejection:
 
 
 @dataclass(frozen=True)
-class _Layout:
+class NameLayout:
     """Where the model joints named by one name tuple sit in its messages."""
 
     model_indices: np.ndarray
@@ -77,15 +77,54 @@ class _Layout:
     complete: bool
 
 
-_CachedLayout = Union[_Layout, Rejection]
+_CachedLayout = Union[NameLayout, Rejection]
 
 
-def _shorten(names: Sequence[str]) -> str:
+def shorten_names(names: Sequence[str]) -> str:
     """The first few names, comma-separated, with a count of the rest."""
     shown = ', '.join(repr(name) for name in names[:_NAMES_SHOWN])
     if len(names) > _NAMES_SHOWN:
         shown += f' and {len(names) - _NAMES_SHOWN} more'
     return shown
+
+
+def check_counts(name_count: int, position_count: int, *, max_entries: int,
+                 setting: str = 'joint_states.max_entries') -> Rejection | None:
+    """The rejection of a message by its name and position counts, or None.
+
+    ``setting`` names where ``max_entries`` comes from, for the detail.
+    """
+    if name_count > max_entries or position_count > max_entries:
+        return Rejection(REASON_TOO_MANY_ENTRIES,
+                         f'{name_count} names and {position_count} positions, more than '
+                         f'the {max_entries} accepted ({setting})')
+    if name_count == 0 and position_count == 0:
+        return Rejection(REASON_EMPTY, 'no names and no positions')
+    if name_count != position_count:
+        return Rejection(REASON_LENGTH_MISMATCH,
+                         f'{name_count} names but {position_count} positions')
+    return None
+
+
+def name_layout(names: Sequence[str], model_index: Mapping[str, int],
+                joint_names: Sequence[str]) -> NameLayout | Rejection:
+    """Which columns of messages named ``names`` hold which model joints, or the rejection.
+
+    ``model_index`` maps each of ``joint_names`` (the model joints) to its position.
+    """
+    if len(set(names)) != len(names):
+        duplicates = sorted(name for name, count in Counter(names).items() if count > 1)
+        return Rejection(REASON_DUPLICATE_NAMES,
+                         f'joint(s) named more than once: {shorten_names(duplicates)}')
+    pairs = sorted((model_index[name], column) for column, name in enumerate(names)
+                   if name in model_index)
+    if not pairs:
+        return Rejection(REASON_UNKNOWN_NAMES,
+                         f'none of the names {shorten_names(names)} is a model joint (model '
+                         f'joints: {shorten_names(joint_names)})')
+    model_indices = np.array([pair[0] for pair in pairs], dtype=np.intp)
+    message_columns = np.array([pair[1] for pair in pairs], dtype=np.intp)
+    return NameLayout(model_indices, message_columns, len(pairs) == len(joint_names))
 
 
 class JointStateMerger:
@@ -168,21 +207,13 @@ class JointStateMerger:
         positions
             ``JointState.position`` (an ``array.array('d')`` from rclpy, or any sequence).
         """
-        name_count = len(names)
-        position_count = len(positions)
-        if name_count > self.max_entries or position_count > self.max_entries:
-            return Rejection(REASON_TOO_MANY_ENTRIES,
-                             f'{name_count} names and {position_count} positions, more than '
-                             f'the {self.max_entries} accepted (joint_states.max_entries)')
-        if name_count == 0 and position_count == 0:
-            return Rejection(REASON_EMPTY, 'no names and no positions')
-        if name_count != position_count:
-            return Rejection(REASON_LENGTH_MISMATCH,
-                             f'{name_count} names but {position_count} positions')
+        rejection = check_counts(len(names), len(positions), max_entries=self.max_entries)
+        if rejection is not None:
+            return rejection
         key = names if isinstance(names, tuple) else tuple(names)
         layout = self._layouts.get(key)
         if layout is None:
-            layout = self._layout(key)
+            layout = name_layout(key, self._model_index, self.joint_names)
             if len(self._layouts) >= self.layout_cache_size:
                 self._layouts.clear()
             self._layouts[key] = layout
@@ -193,7 +224,7 @@ class JointStateMerger:
             bad = [self.joint_names[index] for index, value
                    in zip(layout.model_indices, values) if not np.isfinite(value)]
             return Rejection(REASON_NON_FINITE,
-                             f'non-finite position for joint(s) {_shorten(bad)}')
+                             f'non-finite position for joint(s) {shorten_names(bad)}')
         if layout.complete:
             self._positions[:] = values
             if not self._complete:
@@ -205,20 +236,3 @@ class JointStateMerger:
                 self._known[layout.model_indices] = True
                 self._complete = bool(self._known.all())
         return None
-
-    def _layout(self, names: tuple[str, ...]) -> _CachedLayout:
-        """Work out (once per name tuple) which columns hold model joints."""
-        if len(set(names)) != len(names):
-            duplicates = sorted(name for name, count in Counter(names).items() if count > 1)
-            return Rejection(REASON_DUPLICATE_NAMES,
-                             f'joint(s) named more than once: {_shorten(duplicates)}')
-        pairs = [(self._model_index[name], column) for column, name in enumerate(names)
-                 if name in self._model_index]
-        if not pairs:
-            return Rejection(REASON_UNKNOWN_NAMES,
-                             f'none of the names {_shorten(names)} is a model joint (model '
-                             f'joints: {_shorten(self.joint_names)})')
-        pairs.sort()
-        model_indices = np.array([pair[0] for pair in pairs], dtype=np.intp)
-        message_columns = np.array([pair[1] for pair in pairs], dtype=np.intp)
-        return _Layout(model_indices, message_columns, len(pairs) == len(self.joint_names))

@@ -49,6 +49,7 @@ __all__ = [
     'decode_joint_states',
     'encode_float64',
     'encode_joint_states',
+    'joint_state_effort_prefix',
     'split_stamp_ns',
 ]
 
@@ -921,6 +922,18 @@ def encode_joint_states(
         for k, data in zip(members, encoded, strict=True):
             out[k] = data
     return out
+
+
+def joint_state_effort_prefix(frame_id: str, names: Sequence[str]) -> bytes:
+    """The bytes of a JointState before its ``effort`` values, with a zero stamp.
+
+    The message has empty ``position`` and ``velocity`` and one effort per name; append the
+    efforts as little-endian float64 (and put the stamp at bytes 4 to 12) for the whole message,
+    as rosbags serialises it.
+    """
+    names = tuple(names)
+    skeleton = _skeleton(JointStateLayout(frame_id, names, 0, 0, len(names)))
+    return skeleton.template[:skeleton.offsets[2]].tobytes()
 
 
 def encode_float64(values: npt.ArrayLike) -> list[bytes]:

@@ -21,6 +21,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Header, MultiArrayDimension, String
 
+from spring_balance_ros.bag.cdr import joint_state_effort_prefix
 from spring_balance_ros.core import springs_to_yaml
 from spring_balance_ros.node.diagnostics import BalanceReport
 
@@ -57,19 +58,9 @@ def float64(value: float) -> Float64:
 #: CDR encapsulation header of little-endian plain CDR (what rmw_fastrtps_cpp publishes).
 CDR_LITTLE_ENDIAN = b'\x00\x01\x00\x00'
 _STAMP = struct.Struct('<iI')
-_UINT32 = struct.Struct('<I')
+_AFTER_STAMP = len(CDR_LITTLE_ENDIAN) + _STAMP.size
 _DOUBLE = struct.Struct('<d')
 _FRAME_ID_CACHE_SIZE = 16
-
-
-def _cdr_string(text: str, offset: int) -> bytes:
-    """A CDR string (uint32 length with the NUL, the bytes, the NUL) aligned at ``offset``."""
-    encoded = text.encode('utf-8') + b'\x00'
-    return _cdr_padding(offset, 4) + _UINT32.pack(len(encoded)) + encoded
-
-
-def _cdr_padding(offset: int, alignment: int) -> bytes:
-    return b'\x00' * (-offset % alignment)
 
 
 def float64_cdr(value: float) -> bytes:
@@ -104,19 +95,7 @@ class JointStateEncoder:
 
     def _middle(self, frame_id: str) -> bytes:
         """Everything between the stamp and the effort values, for one ``frame_id``."""
-        parts = [_cdr_string(frame_id, 8)]
-        offset = 8 + len(parts[0])
-        parts.append(_cdr_padding(offset, 4) + _UINT32.pack(self.count))
-        offset += len(parts[-1])
-        for name in self.joint_names:
-            parts.append(_cdr_string(name, offset))
-            offset += len(parts[-1])
-        # position and velocity: empty sequences; effort: count, then doubles aligned at 8.
-        tail = _cdr_padding(offset, 4) + _UINT32.pack(0) + _UINT32.pack(0) + _UINT32.pack(
-            self.count)
-        offset += len(tail)
-        parts.append(tail + _cdr_padding(offset, 8) if self.count else tail)
-        return b''.join(parts)
+        return joint_state_effort_prefix(frame_id, self.joint_names)[_AFTER_STAMP:]
 
     def prefix(self, header: Header) -> bytes:
         """The bytes before the effort values: encapsulation, ``header`` and the names."""

@@ -37,6 +37,7 @@ import numpy.typing as npt
 from spring_balance_ros.core.errors import SpringBalanceError
 
 __all__ = [
+    'CDR_LITTLE_ENDIAN',
     'MALFORMED_REASONS',
     'CdrError',
     'Float64Batch',
@@ -64,7 +65,8 @@ MALFORMED_REASONS: Final = (
 )
 
 _NS_PER_S: Final = 1_000_000_000
-_HEADER_LE: Final = b'\x00\x01\x00\x00'
+#: CDR encapsulation header of little-endian plain CDR (what rmw_fastrtps_cpp publishes).
+CDR_LITTLE_ENDIAN: Final = b'\x00\x01\x00\x00'
 #: rosbags accepts (and so do we) up to this many bytes after the last field.
 _MAX_TRAILING: Final = 3
 #: Template matching in a group of M equal-length messages compares at most this many times M
@@ -339,7 +341,7 @@ class _Skeleton:
 def _skeleton(layout: JointStateLayout, *, little: bool = True) -> _Skeleton:
     """Build the byte skeleton of ``layout`` exactly as rosbags serialises it."""
     order = '<' if little else '>'
-    out = bytearray(b'\x00\x01\x00\x00' if little else b'\x00\x00\x00\x00')
+    out = bytearray(CDR_LITTLE_ENDIAN if little else b'\x00\x00\x00\x00')
     structure = [0, 1]
     out += bytes(8)  # stamp, at 4 (8-aligned)
 
@@ -962,6 +964,6 @@ def encode_float64(values: npt.ArrayLike) -> list[bytes]:
         raise CdrError(f'values must be 1-D, got shape {array.shape}')
     n = array.shape[0]
     out = np.empty((n, 12), dtype=np.uint8)
-    out[:, :4] = np.frombuffer(_HEADER_LE, dtype=np.uint8)
+    out[:, :4] = np.frombuffer(CDR_LITTLE_ENDIAN, dtype=np.uint8)
     out[:, 4:] = np.ascontiguousarray(array).view(np.uint8).reshape(n, 8)
     return _split_rows(out)

@@ -54,6 +54,8 @@ __all__ = [
 
 MALFORMED_CDR: Final = 'malformed_cdr'
 MISSING_JOINTS: Final = 'missing_joints'
+#: Distinct layouts remembered: a recording with ever new names cannot grow the cache.
+LAYOUT_CACHE_SIZE: Final = 256
 #: Every reason a message is not evaluated (stable strings: summary keys).
 SKIP_REASONS: Final = (
     MALFORMED_CDR,
@@ -127,7 +129,7 @@ class StreamMerger:
                               max_entries=self.max_entries, setting='--max-entries')
         if result is None:
             result = name_layout(layout.names, self._index, self.joint_names)
-        if len(self._layouts) >= 256:  # a publisher with ever new names cannot grow it
+        if len(self._layouts) >= LAYOUT_CACHE_SIZE:
             self._layouts.clear()
         self._layouts[layout] = result
         return result

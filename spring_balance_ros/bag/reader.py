@@ -36,6 +36,7 @@ from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
+from spring_balance_ros.bag.topics import JOINT_STATE, STRING
 from spring_balance_ros.core.errors import SpringBalanceError
 
 __all__ = [
@@ -51,8 +52,6 @@ __all__ = [
 
 #: Messages per chunk; large enough to amortise numpy, small enough to stay in cache-ish memory.
 DEFAULT_CHUNK_SIZE: Final = 16384
-JOINT_STATE: Final = 'sensor_msgs/msg/JointState'
-STRING: Final = 'std_msgs/msg/String'
 MCAP_MAGIC: Final = b'\x89MCAP0\r\n'
 SQLITE_MAGIC: Final = b'SQLite format 3\x00'
 _STORAGE_SUFFIX: Final = {'mcap': '.mcap', 'sqlite3': '.db3'}

@@ -23,7 +23,8 @@ import numpy as np
 import numpy.typing as npt
 from rosbags.typesys import get_typestore, Stores
 
-from spring_balance_ros.bag.cdr import encode_joint_states
+from spring_balance_ros.bag.cdr import encode_joint_states, split_stamp_ns
+from spring_balance_ros.bag.topics import JOINT_STATE
 from spring_balance_ros.bag.writer import open_writer, write_messages
 from spring_balance_ros.core.balance import BalanceModel
 from spring_balance_ros.core.errors import SpringBalanceError
@@ -172,15 +173,14 @@ def simulate_recording(
     path = Path(path)
     writer = open_writer(path, storage)
     try:
-        connection = writer.add_connection(topic, 'sensor_msgs/msg/JointState',
+        connection = writer.add_connection(topic, JOINT_STATE,
                                            typestore=get_typestore(Stores.ROS2_JAZZY))
         done = 0
         for stamps in _stamps(count, rate_hz, start_ns):
             q, v = trajectory(bounds, (stamps - start_ns) * 1e-9)
             effort = model.evaluate_batch(q).residual_torque
-            data = encode_joint_states(stamps // 1_000_000_000, stamps % 1_000_000_000,
-                                       frame_id, model.joint_names, effort, position=q,
-                                       velocity=v)
+            data = encode_joint_states(*split_stamp_ns(stamps), frame_id, model.joint_names,
+                                       effort, position=q, velocity=v)
             write_messages(writer, [connection], stamps + LOG_LATENCY_NS, [data])
             done += stamps.shape[0]
             if progress is not None:

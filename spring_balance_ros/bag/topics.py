@@ -26,7 +26,7 @@ from typing import Final
 import numpy as np
 import numpy.typing as npt
 
-from spring_balance_ros.bag.cdr import encode_float64, encode_joint_states
+from spring_balance_ros.bag.cdr import CDR_LITTLE_ENDIAN, encode_float64, encode_joint_states
 from spring_balance_ros.core.attachments import Spring
 from spring_balance_ros.core.balance import Evaluation
 from spring_balance_ros.core.config import springs_to_yaml
@@ -63,8 +63,6 @@ JOINT_STATE_FIELDS: Final = (
 SYSTEM_EFFICIENCY: Final = 'system_efficiency'
 #: The node's latched String topic with the YAML of the springs in use.
 ATTACHMENTS: Final = 'attachments'
-#: CDR encapsulation header of little-endian plain CDR.
-_CDR_LITTLE_ENDIAN: Final = b'\x00\x01\x00\x00'
 
 
 @dataclass(frozen=True)
@@ -145,4 +143,4 @@ def attachments_message(springs: Sequence[Spring]) -> bytes:
     springs_to_yaml` of the springs: what the node publishes for the same springs.
     """
     text = springs_to_yaml(springs).encode('utf-8') + b'\x00'
-    return _CDR_LITTLE_ENDIAN + struct.pack('<I', len(text)) + text
+    return CDR_LITTLE_ENDIAN + struct.pack('<I', len(text)) + text

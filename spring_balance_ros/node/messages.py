@@ -21,14 +21,15 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, Header, MultiArrayDimension, String
 
-from spring_balance_ros.bag.cdr import joint_state_effort_prefix
+from spring_balance_ros.bag.cdr import CDR_LITTLE_ENDIAN, joint_state_effort_prefix
+from spring_balance_ros.bag.topics import JOINT_STATE_FIELDS, SYSTEM_EFFICIENCY
 from spring_balance_ros.core import springs_to_yaml
 from spring_balance_ros.node.diagnostics import BalanceReport
 
-#: Evaluation field published on each ``~/<topic>`` (the topic is named like the field).
-TORQUE_FIELDS = (
-    'gravity_torque', 'spring_torque', 'residual_torque', 'counter_torque', 'joint_efficiency')
-SYSTEM_EFFICIENCY_TOPIC = 'system_efficiency'
+#: Evaluation field published on each ``~/<topic>`` (the topic is named like the field); the
+#: bag tool writes the same topics.
+TORQUE_FIELDS = JOINT_STATE_FIELDS
+SYSTEM_EFFICIENCY_TOPIC = SYSTEM_EFFICIENCY
 
 
 def joint_state_template(joint_names: Sequence[str]) -> JointState:
@@ -55,8 +56,6 @@ def float64(value: float) -> Float64:
     return Float64(data=float(value))
 
 
-#: CDR encapsulation header of little-endian plain CDR (what rmw_fastrtps_cpp publishes).
-CDR_LITTLE_ENDIAN = b'\x00\x01\x00\x00'
 _STAMP = struct.Struct('<iI')
 _AFTER_STAMP = len(CDR_LITTLE_ENDIAN) + _STAMP.size
 _DOUBLE = struct.Struct('<d')

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 from pathlib import Path
-import sys
 import time
 from typing import Any, Mapping, Sequence
 
@@ -45,7 +44,7 @@ from std_srvs.srv import Trigger
 
 from spring_balance_ros import resources
 from spring_balance_ros.core import (
-    BalanceConfig, BalanceModel, ConfigError, Evaluation, load_config, Payload, SpringBalanceError)
+    BalanceConfig, BalanceModel, ConfigError, load_config, Payload, SpringBalanceError)
 from spring_balance_ros.node import parameters as params
 from spring_balance_ros.node.diagnostics import (
     balance_report, BalanceReport, BalanceStatistics, ModelSummary, residual_thresholds,
@@ -90,22 +89,16 @@ _THRESHOLD_FALLBACK = 'using the fraction-based thresholds'
 def default_config_path() -> Path:
     """The package's ``config/default.yaml`` (installed, or in the source tree).
 
-    ``resources.config_path`` asks the ament index first, which raises OSError rather than
-    PackageNotFoundError when ``AMENT_PREFIX_PATH`` is unset (a plain venv); the other places are
-    tried here in that case.
+    Raises
+    ------
+    ConfigError
+        When ``resources`` finds it nowhere (the message lists where it looked).
     """
     try:
         return resources.config_path()
-    except OSError:
-        candidates = (Path(sys.prefix) / 'share' / resources.PACKAGE_NAME,
-                      Path(resources.__file__).resolve().parent.parent)
-        for candidate in candidates:
-            path = candidate / 'config' / 'default.yaml'
-            if path.is_file():
-                return path
-        raise ConfigError(
-            f'config_file is not set and the package default config was not found (looked in '
-            f'{", ".join(str(candidate) for candidate in candidates)})') from None
+    except FileNotFoundError as err:
+        raise ConfigError(f'config_file is not set and the package default config was not '
+                          f'found: {err}') from None
 
 
 def payload_text(payload: Payload | None) -> str:
@@ -139,8 +132,6 @@ class ActiveModel:
         Merged joint positions for its joints.
     encoder
         Serialises the torque JointStates (names of this model).
-    torque_outputs
-        ``(publisher, evaluation field)`` per torque topic.
     effort_command
         The effort command layout, or None when ``effort_command.enabled`` is false.
     thresholds
@@ -156,7 +147,6 @@ class ActiveModel:
     source: str
     merger: JointStateMerger
     encoder: JointStateEncoder
-    torque_outputs: tuple[tuple[Any, str], ...]
     effort_command: EffortCommandLayout | None
     thresholds: ResidualThresholds
     summary: ModelSummary
@@ -207,7 +197,6 @@ class SpringBalanceNode(Node):
         self._description_error: str | None = None
         self._description_text: str | None = None
         self._complete_count = 0
-        self.last_evaluation: Evaluation | None = None
         self.last_report: BalanceReport | None = None
         self.last_retune: RetuneOutcome | None = None
         self._retune_running = False
@@ -222,8 +211,9 @@ class SpringBalanceNode(Node):
         except ValueError as err:
             raise ConfigError(f'parameters: {err}') from err
 
-        self._torque_publishers = {field: self._output_publisher(JointState, f'~/{field}')
-                                   for field in TORQUE_FIELDS}
+        #: ``(publisher, evaluation field)`` per torque topic.
+        self._torque_outputs = tuple((self._output_publisher(JointState, f'~/{field}'), field)
+                                     for field in TORQUE_FIELDS)
         self._efficiency_publisher = self._output_publisher(
             Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}')
         self._effort_publisher = (
@@ -346,11 +336,9 @@ class SpringBalanceNode(Node):
             springs=model.spring_names,
             split_excluded=dict(model.split_excluded),
         )
-        torque_outputs = tuple((self._torque_publishers[field], field)
-                               for field in TORQUE_FIELDS)
         self._statistics.set_joint_count(len(model.joint_names), time.monotonic())
         self._active = ActiveModel(model, source, merger, JointStateEncoder(model.joint_names),
-                                   torque_outputs, effort_command,
+                                   effort_command,
                                    thresholds, summary, tuple(warnings))
         for warning in warnings:
             self.get_logger().warning(warning)
@@ -420,17 +408,16 @@ class SpringBalanceNode(Node):
                 return
             evaluation = active.model.evaluate(merger.positions)
             prefix = active.encoder.prefix(message.header)
-            for publisher, field in active.torque_outputs:
+            for publisher, field in self._torque_outputs:
                 publisher.publish(prefix + np.asarray(getattr(evaluation, field),
                                                       dtype=np.float64).tobytes())
             efficiency = float(evaluation.system_efficiency)
             self._efficiency_publisher.publish(float64_cdr(efficiency))
-            if active.effort_command is not None and self._effort_publisher is not None:
+            if active.effort_command is not None:  # set only with effort_command.enabled
                 self._effort_publisher.publish(
                     active.effort_command.fill(evaluation.residual_torque))
             statistics.record_evaluation(evaluation.residual_torque, evaluation.counter_torque,
                                          efficiency)
-            self.last_evaluation = evaluation
         except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
             self._callback_failed('joint_states', err)
 

@@ -26,6 +26,7 @@ Usage::
 from __future__ import annotations
 
 import argparse
+import filecmp
 from pathlib import Path
 import shutil
 import tempfile
@@ -160,7 +161,7 @@ def main() -> None:
         plain_rate = count / plain_s
         csv_new = csv_run(args.input, scratch / 'numpy.csv', model, per_value=False)
         csv_old = csv_run(args.input, scratch / 'repr.csv', model, per_value=True)
-        same_csv = _same_file(scratch / 'numpy.csv', scratch / 'repr.csv')
+        same_csv = filecmp.cmp(scratch / 'numpy.csv', scratch / 'repr.csv', shallow=False)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
 
@@ -182,16 +183,6 @@ def main() -> None:
         print(f'--csv, {name:8s} {rows / csv_s:10.0f} rows/s  ({rows} rows in {csv_s:.1f} s; '
               f'the whole run {total_s:.1f} s)')
     print(f'--csv speed-up: {csv_old[1] / csv_new[1]:.1f} x, the same file: {same_csv}')
-
-
-def _same_file(a: Path, b: Path) -> bool:
-    with open(a, 'rb') as first, open(b, 'rb') as second:
-        while True:
-            x, y = first.read(1 << 20), second.read(1 << 20)
-            if x != y:
-                return False
-            if not x:
-                return True
 
 
 if __name__ == '__main__':

@@ -170,8 +170,8 @@ class InputResult:
     series : Series or None
         Present when ``options.series_buckets`` > 0.
     timings : dict of str to float
-        Seconds spent reading, decoding + merging, evaluating, encoding, writing the bag, and
-        writing the CSV rows.
+        Seconds spent reading, decoding + merging, evaluating, adding to the totals and plot
+        buckets, encoding, writing the bag, and writing the CSV rows.
     """
 
     summary: InputSummary
@@ -456,7 +456,8 @@ def analyse_input(
         When ``output`` cannot be created.
     """
     options = options or AnalysisOptions()
-    timings = dict.fromkeys(('read', 'decode', 'evaluate', 'encode', 'write', 'csv'), 0.0)
+    timings = dict.fromkeys(('read', 'decode', 'evaluate', 'totals', 'encode', 'write', 'csv'),
+                            0.0)
     clock = time.perf_counter
     joints = model.joint_names
     with BagReader(path) as bag:
@@ -500,6 +501,9 @@ def analyse_input(
                         buckets.add((log_ns - first_log) * _NS, np.column_stack(
                             [getattr(evaluation, name) for name in SERIES_FIELDS]
                             + [evaluation.system_efficiency]))
+                    totals_at = clock()
+                    timings['totals'] += totals_at - encoded_at
+                    encoded_at = totals_at
                     if csv_writer is not None:
                         started_csv = clock()
                         csv_writer.write(index, log_ns, sec, nanosec, evaluation)
@@ -507,9 +511,9 @@ def analyse_input(
                         timings['csv'] += csv_s
                         encoded_at += csv_s  # not counted as encoding below
                     if out is not None:
-                        frame_id: str | list[str] = (
-                            batch.groups[0].layout.frame_id if len(batch.groups) == 1
-                            else batch.frame_id[rows].tolist())
+                        frames = {group.layout.frame_id for group in batch.groups}
+                        frame_id: str | list[str] = (  # one str: encoded without a row loop
+                            frames.pop() if len(frames) == 1 else batch.frame_id[rows].tolist())
                         messages = evaluation_messages(evaluation, sec, nanosec, frame_id)
                         written_at = clock()
                         timings['encode'] += written_at - encoded_at

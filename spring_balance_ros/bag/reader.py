@@ -307,7 +307,6 @@ class _McapScanner:
                 serialization_format=formats.pop() if len(formats) == 1 else '<several>',
                 message_count=sum(counts.get(cid, 0) for cid in ids),
             )
-        self._scan_problems = list(self.problems)
 
     def topics(self) -> dict[str, TopicInfo]:
         return self._topics

@@ -311,7 +311,6 @@ class OutputBag:
             self._writer.add_connection(self.attachments_topic, STRING, typestore=typestore,
                                         offered_qos_profiles=[LATCHED_QOS]))
         self._first_input_ns: int | None = None
-        self.count = 0
 
     def saw(self, log_time: int) -> None:
         """Note an input message's log time (the first one is kept for the attachments)."""
@@ -339,7 +338,6 @@ class OutputBag:
         # time order, the topics of one input message together
         write_messages(self._writer, self._connections, times,
                        [messages[field] for field in self.fields])
-        self.count += times.shape[0]
 
     def close(self) -> None:
         """Finish the bag (the attachments if not written yet, index, footer, metadata.yaml)."""

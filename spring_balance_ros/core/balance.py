@@ -150,7 +150,7 @@ class BalanceModel:
         self.link_length_by_body = lengths
         self.plan: SplitPlan = build_split_plan(robot, self.resolved, lengths)
         self._prepare_arrays()
-        self.peak_counter_torque = self._peak_counter_torque(neutral)
+        self.peak_counter_torque = self._peak_counter_torque()
 
     # -- derived models ------------------------------------------------------------------------
 
@@ -297,7 +297,7 @@ class BalanceModel:
             balancing + counter, spring_x + spring_y])
         self._pair_moving = ~plan.pair_ground
 
-    def _peak_counter_torque(self, neutral: Frames) -> np.ndarray:
+    def _peak_counter_torque(self) -> np.ndarray:
         """Z_u = sum over moving-moving pairs spanning u of k abs(w_t) abs(w_t') (constant)."""
         plan = self.plan
         if plan.pair_count == 0:

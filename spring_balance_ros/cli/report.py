@@ -65,7 +65,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         'spring_efficiency_undefined': model.spring_efficiency_reasons,
     }
     if args.plot is not None:
-        problem = DesignProblem.from_source(config)
+        problem = DesignProblem.from_source(model, workspace_deg=config.workspace_deg)
         result['plots'] = [torque_plot(problem, model.springs, args,
                                        title=f'{config.source}: torques along a sweep')]
     if args.at is not None:

@@ -89,8 +89,7 @@ class DesignProblem:
             if payload is not _UNSET:
                 config = config.with_payload(payload)  # type: ignore[arg-type]
                 payload = _UNSET
-            robot = config.build_robot()
-            config.build_model()  # validates names against the URDF
+            robot = config.build_model().robot  # the model validates names against the URDF
             problem = cls(robot, config.options, tuple(config.springs),
                           dict(workspace_deg if workspace_deg is not None
                                else config.workspace_deg), config)

@@ -36,7 +36,7 @@ from spring_balance_ros.design.parameters import (
     has_stiffness, link_length, Parameter, ParameterError, PLANAR_FIELDS)
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.retune import retune
-from spring_balance_ros.design.solve import solve_problem
+from spring_balance_ros.design.solve import solve_problem, SolveResult
 
 DEFAULT_SWEEP_POINTS = 181
 DIAGONAL = 'diagonal'
@@ -300,23 +300,22 @@ def payload_sweep(
     for row, mass in enumerate(masses):
         payload = Payload(link, float(mass), centre)  # type: ignore[arg-type]
         loaded = problem.with_payload(payload)
-        springs: tuple[Spring, ...] | None = None
+        solved: SolveResult | None = None  # balanced springs, checked over ``step_deg``
         if adjust == 'attachments':
             try:
-                springs = retune(problem, payload, bounds=bounds, tolerance=tolerance,
-                                 step_deg=step_deg, starts=2).springs
+                solved = retune(problem, payload, bounds=bounds, tolerance=tolerance,
+                                step_deg=step_deg, starts=2).solve
             except DesignError as err:
                 if err.best is None:  # nothing adjustable: no mass can be re-tuned
                     raise
         else:
             solved = solve_problem(loaded, redesigned, bounds=bounds, tolerance=tolerance,
                                    step_deg=step_deg, starts=2, raise_on_failure=False)
-            springs = solved.springs if solved.feasible else None
-        if springs is not None:
-            check = loaded.check(springs, step_deg=step_deg)
+            solved = solved if solved.feasible else None
+        if solved is not None:
             feasible[row] = True
-            residual[row] = check.worst
-            index[row] = loaded.efficiency_index(springs, step_deg=index_step_deg)
+            residual[row] = solved.check.worst
+            index[row] = loaded.efficiency_index(solved.springs, step_deg=index_step_deg)
         if progress is not None:
             progress(row + 1, masses.size)
     return PayloadSweep(link, link_mass(problem, link), centre,  # type: ignore[arg-type]

@@ -16,12 +16,12 @@ PANELS_PER_ROW = 3
 DPI = 100
 
 
-def new_figure(*, width_in: float, height_in: float) -> Any:
-    """An empty figure on its own Agg canvas."""
+def new_figure(*, width_in: float, height_in: float, layout: str | None = None) -> Any:
+    """An empty figure on its own Agg canvas (``layout``: matplotlib's, e.g. ``'constrained'``)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    figure = Figure(figsize=(width_in, height_in), dpi=DPI)
+    figure = Figure(figsize=(width_in, height_in), dpi=DPI, layout=layout)
     FigureCanvasAgg(figure)
     return figure
 
@@ -39,8 +39,10 @@ def panels(count: int, *, title: str) -> tuple[Any, list[Any]]:
     return figure, axes
 
 
-def save_png(figure: Any, path: str | Path) -> Path:
+def save_png(figure: Any, path: str | Path, *, dpi: float = DPI) -> Path:
     """Lay ``figure`` out and write it to ``path`` as PNG (parents created); return the path.
+
+    A figure without a layout engine gets ``tight_layout``.
 
     Raises
     ------
@@ -50,8 +52,9 @@ def save_png(figure: Any, path: str | Path) -> Path:
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        figure.tight_layout()
-        figure.savefig(path, format='png')
+        if figure.get_layout_engine() is None:
+            figure.tight_layout()
+        figure.savefig(path, format='png', dpi=dpi)
     except OSError as err:
         raise OutputError(f'cannot write plot {path}: {err.strerror or err}') from err
     return path

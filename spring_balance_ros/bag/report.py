@@ -29,6 +29,7 @@ import numpy as np
 from spring_balance_ros.bag.analysis import Series
 from spring_balance_ros.core.errors import OutputError
 from spring_balance_ros.jsonable import json_safe
+from spring_balance_ros.plotting import new_figure, save_png
 
 __all__ = [
     'PLOT_NAMES',
@@ -100,27 +101,17 @@ def plot_series(
     title : str
         Shown above each figure (the input's name).
     """
-    import matplotlib
-
-    matplotlib.use('Agg', force=False)
-    from matplotlib.figure import Figure  # no pyplot: no global state, no GUI
-
     folder = make_directory(directory)
     colors = [f'C{k % 10}' for k in range(len(joint_names))]
     suffix = f' -- {title}' if title else ''
     written = []
 
     def save(figure: Any, name: str) -> None:
-        path = folder / f'{prefix}{name}.png'
         figure.suptitle(f'{name.replace("_", " ")}{suffix}', fontsize=10)
-        try:
-            figure.savefig(path, dpi=_DPI)
-        except OSError as err:
-            raise OutputError(f'{path}: cannot write: {err.strerror}') from None
-        written.append(path)
+        written.append(save_png(figure, folder / f'{prefix}{name}.png', dpi=_DPI))
 
     joints = len(joint_names)
-    figure = Figure(figsize=(9, 1.0 + 1.9 * joints), layout='constrained')
+    figure = new_figure(width_in=9, height_in=1.0 + 1.9 * joints, layout='constrained')
     axes = figure.subplots(joints, 1, sharex=True, squeeze=False)[:, 0]
     for axis, joint in zip(axes, joint_names, strict=True):
         _band(axis, series, f'gravity_torque.{joint}', 'gravity torque (no springs)', 'C0')
@@ -148,7 +139,7 @@ def plot_series(
 
     for name, ylabel in (('counter_torque', 'counter-torque [N m]'),
                          ('joint_efficiency', 'joint efficiency')):
-        figure = Figure(figsize=(9, 3.6), layout='constrained')
+        figure = new_figure(width_in=9, height_in=3.6, layout='constrained')
         axis = figure.subplots()
         for joint, color in zip(joint_names, colors, strict=True):
             _band(axis, series, f'{name}.{joint}', joint, color)
@@ -158,7 +149,7 @@ def plot_series(
         axis.legend(loc='upper right', fontsize=8)
         save(figure, name)
 
-    figure = Figure(figsize=(9, 3.2), layout='constrained')
+    figure = new_figure(width_in=9, height_in=3.2, layout='constrained')
     axis = figure.subplots()
     _band(axis, series, 'system_efficiency', 'system efficiency', 'C2')
     axis.set_xlabel('time [s]')

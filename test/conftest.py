@@ -85,3 +85,15 @@ def start_node(graph: Any, parameters: dict[str, Any] | None = None) -> Any:
     from spring_balance_ros.node.node import SpringBalanceNode
     overrides = [Parameter(name, value=value) for name, value in (parameters or {}).items()]
     return graph.add(SpringBalanceNode(context=graph.context, parameter_overrides=overrides))
+
+
+@pytest.fixture
+def cli(capsys):
+    """Run the ``spring_balance`` command line in-process; return (code, stdout, stderr)."""
+    from spring_balance_ros.cli import main
+
+    def run(*argv: str) -> tuple[int, str, str]:
+        code = main.main(list(argv))
+        captured = capsys.readouterr()
+        return code, captured.out, captured.err
+    return run

@@ -70,8 +70,7 @@ def test_a_directory_without_metadata_reads_its_files(tmp_path, bags, default_mo
     assert summary.evaluated == COUNT and summary.complete
 
 
-def test_the_cli_says_the_bag_was_damaged(tmp_path, bags, capsys, monkeypatch):
-    monkeypatch.setattr(main, 'SUBCOMMAND_MODULES', ('spring_balance_ros.cli.bag',))
+def test_the_cli_says_the_bag_was_damaged(tmp_path, bags, capsys):
     damaged = cut(bags / 'mcap' / 'mcap.mcap', tmp_path / 'cut.mcap', 0.7)
     assert main.main(['bag', str(damaged)]) == 0
     out = capsys.readouterr().out
@@ -85,13 +84,12 @@ def test_the_cli_says_the_bag_was_damaged(tmp_path, bags, capsys, monkeypatch):
     (b'SQLite format 3\x00' + bytes(200), 'sqlite3'),
 ])
 def test_an_unreadable_file_is_an_error_naming_it(tmp_path, default_model, capsys,
-                                                  monkeypatch, content, reason):
+                                                  content, reason):
     path = tmp_path / 'broken.mcap'
     path.write_bytes(content)
     with pytest.raises(BagError, match=reason) as error:
         analyse_input(path, default_model)
     assert str(path) in str(error.value)
-    monkeypatch.setattr(main, 'SUBCOMMAND_MODULES', ('spring_balance_ros.cli.bag',))
     assert main.main(['bag', str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and str(path) in err[0]

@@ -8,8 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from spring_balance_ros.cli import main
-
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 
 
@@ -27,19 +25,6 @@ def constant_force_mean_error_pct(ratio: float, angle_deg: float, theta: np.ndar
                                                   - 2 * ratio * np.cos(alpha - theta))
     arm0 = ratio * math.sin(alpha) / math.sqrt(1 + ratio ** 2 - 2 * ratio * math.cos(alpha))
     return float(np.mean(np.abs(arm / arm0 - np.cos(theta))) * 100)
-
-
-@pytest.fixture
-def cli(monkeypatch, capsys):
-    """Run the command line with only this subcommand registered; return (code, out, err)."""
-    # until the lead registers it (and while other subcommand modules may not exist yet)
-    monkeypatch.setattr(main, 'SUBCOMMAND_MODULES', ('spring_balance_ros.cli.balancer',))
-
-    def run(*argv: str) -> tuple[int, str, str]:
-        code = main.main(list(argv))
-        captured = capsys.readouterr()
-        return code, captured.out, captured.err
-    return run
 
 
 def _json(cli, *argv: str) -> dict:

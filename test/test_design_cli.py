@@ -17,7 +17,6 @@ import numpy as np
 import pytest
 
 from conftest import CONFIG_DIR, REPO
-from spring_balance_ros.cli import main
 from spring_balance_ros.core import load_config, summarise_workspace
 from test_design_helpers import gravitational_pseudo_stiffness
 from test_design_optimise import BOUNDS as FOUR_LINK_BOUNDS, peak_counter_torque
@@ -28,16 +27,6 @@ FOUR_LINK = str(CONFIG_DIR / 'jhuang2023_4link.yaml')
 R2, R3, R4 = 0.360, 0.445, 0.300
 M2, M3, M4 = 25.0, 26.0, 18.0
 FAST = ('--step', '30')
-
-
-@pytest.fixture
-def cli(capsys):
-    """Run the command line in-process; return (code, stdout, stderr)."""
-    def run(*argv: str) -> tuple[int, str, str]:
-        code = main.main(list(argv))
-        captured = capsys.readouterr()
-        return code, captured.out, captured.err
-    return run
 
 
 def run_json(cli, *argv: str) -> dict:

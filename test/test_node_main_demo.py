@@ -89,7 +89,6 @@ def test_events_executor_graph_gives_the_same_outputs() -> None:
 
 def test_demo_runs_and_summarises(monkeypatch: pytest.MonkeyPatch,
                                   capsys: pytest.CaptureFixture[str]) -> None:
-    monkeypatch.setattr(cli_main, 'SUBCOMMAND_MODULES', ('spring_balance_ros.cli.demo',))
     monkeypatch.setenv('ROS_DOMAIN_ID', str(NODE_TEST_DOMAIN_ID))
     monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     code = cli_main.main(['demo', '--duration', '1.0', '--rate', '100', '--json'])
@@ -117,7 +116,6 @@ def test_demo_runs_and_summarises(monkeypatch: pytest.MonkeyPatch,
 
 def test_demo_refuses_bad_input(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
                                 capsys: pytest.CaptureFixture[str]) -> None:
-    monkeypatch.setattr(cli_main, 'SUBCOMMAND_MODULES', ('spring_balance_ros.cli.demo',))
     monkeypatch.setenv('ROS_DOMAIN_ID', str(NODE_TEST_DOMAIN_ID))
     assert cli_main.main(['demo', '--duration', '0']) == 2
     missing = tmp_path / 'missing.yaml'

@@ -47,6 +47,8 @@ import threading
 import time
 from typing import Any
 
+from spring_balance_ros.jsonable import json_safe
+
 DEFAULT_RATES = (1000.0, 2000.0)
 DEFAULT_DURATION_S = 10.0
 DEFAULT_CASES = ('reliable/best_effort', 'reliable/reliable')
@@ -103,19 +105,19 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
     input_latency_ns = array('q')
     callback_ns = array('q')
     callback_cpu_ns = array('q')
-    subscription = node._joint_state_subscription  # noqa: SLF001 -- timing wrapper
-    evaluate_callback = subscription.callback
+    # per message: the callback also takes the messages queued behind its own
+    process = node._process_joint_state  # noqa: SLF001 -- timing wrapper
 
-    def timed_callback(message: Any) -> None:
+    def timed_process(message: Any) -> None:
         entered = time.time_ns()
         entered_cpu = time.thread_time_ns()
         stamp = message.header.stamp
         input_latency_ns.append(entered - (stamp.sec * 1_000_000_000 + stamp.nanosec))
-        evaluate_callback(message)
+        process(message)
         callback_cpu_ns.append(time.thread_time_ns() - entered_cpu)
         callback_ns.append(time.time_ns() - entered)
 
-    subscription.callback = timed_callback
+    node._process_joint_state = timed_process  # type: ignore[method-assign]
     model = node.model
     core_evaluate = model.evaluate
     evaluate_cpu_ns = array('q')
@@ -435,7 +437,8 @@ def main(argv: list[str] | None = None) -> int:
                 results.append(result)
                 print(format_table([result]).splitlines()[-1], file=sys.stderr, flush=True)
     if args.json:
-        print(json.dumps({'probe': probe, 'cases': results}, indent=2))
+        print(json.dumps(json_safe({'probe': probe, 'cases': results}), indent=2,
+                         allow_nan=False))
     else:
         if probe is not None:
             print(_probe_text(probe))

@@ -48,8 +48,10 @@ __all__ = [
     'MalformedMessage',
     'decode_float64',
     'decode_joint_states',
+    'decode_string',
     'encode_float64',
     'encode_joint_states',
+    'encode_string',
     'joint_state_effort_prefix',
     'split_stamp_ns',
 ]
@@ -924,6 +926,25 @@ def encode_joint_states(
         for k, data in zip(members, encoded, strict=True):
             out[k] = data
     return out
+
+
+def encode_string(text: str) -> bytes:
+    """Serialise a ``std_msgs/msg/String`` (little-endian CDR), byte for byte as rosbags does."""
+    encoded = text.encode('utf-8') + b'\x00'
+    return CDR_LITTLE_ENDIAN + struct.pack('<I', len(encoded)) + encoded
+
+
+def decode_string(raw: bytes) -> str | None:
+    """Decode a CDR ``std_msgs/msg/String`` of either byte order (None when malformed)."""
+    if len(raw) < 9 or raw[0] != 0 or raw[1] not in (0, 1):
+        return None
+    (length,) = struct.unpack_from('<I' if raw[1] == 1 else '>I', raw, 4)
+    if length < 1 or 8 + length > len(raw):
+        return None
+    try:
+        return raw[8:8 + length - 1].decode()
+    except UnicodeDecodeError:
+        return None
 
 
 def joint_state_effort_prefix(frame_id: str, names: Sequence[str]) -> bytes:

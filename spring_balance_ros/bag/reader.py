@@ -36,6 +36,7 @@ from rosbags.rosbag2 import Reader, ReaderError
 from rosbags.typesys import get_typestore, Stores
 import yaml
 
+from spring_balance_ros.bag.cdr import decode_string
 from spring_balance_ros.bag.topics import JOINT_STATE, STRING
 from spring_balance_ros.core.errors import SpringBalanceError
 
@@ -683,20 +684,7 @@ class BagReader:
         if info is None or info.msgtype != STRING:
             return None
         for chunk in self.chunks(topic, chunk_size=1):
-            return _decode_string(chunk.data[0])
-        return None
-
-
-def _decode_string(raw: bytes) -> str | None:
-    """Decode a CDR ``std_msgs/String`` (None when malformed)."""
-    if len(raw) < 9 or raw[0] != 0 or raw[1] not in (0, 1):
-        return None
-    (length,) = struct.unpack_from('<I' if raw[1] == 1 else '>I', raw, 4)
-    if length < 1 or 8 + length > len(raw):
-        return None
-    try:
-        return raw[8:8 + length - 1].decode()
-    except UnicodeDecodeError:
+            return decode_string(chunk.data[0])
         return None
 
 

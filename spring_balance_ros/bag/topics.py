@@ -20,13 +20,12 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-import struct
 from typing import Final
 
 import numpy as np
 import numpy.typing as npt
 
-from spring_balance_ros.bag.cdr import CDR_LITTLE_ENDIAN, encode_float64, encode_joint_states
+from spring_balance_ros.bag.cdr import encode_float64, encode_joint_states, encode_string
 from spring_balance_ros.core.attachments import Spring
 from spring_balance_ros.core.balance import Evaluation
 from spring_balance_ros.core.config import springs_to_yaml
@@ -142,5 +141,4 @@ def attachments_message(springs: Sequence[Spring]) -> bytes:
     A ``std_msgs/msg/String`` whose ``data`` is :func:`~spring_balance_ros.core.config.
     springs_to_yaml` of the springs: what the node publishes for the same springs.
     """
-    text = springs_to_yaml(springs).encode('utf-8') + b'\x00'
-    return CDR_LITTLE_ENDIAN + struct.pack('<I', len(text)) + text
+    return encode_string(springs_to_yaml(springs))

@@ -41,9 +41,8 @@ import numpy.typing as npt
 from spring_balance_ros.bag.cdr import JointStateBatch, JointStateLayout
 # the node's rules: the same reason strings and the same default bound
 from spring_balance_ros.node.joint_state_merger import (
-    check_counts, DEFAULT_MAX_ENTRIES, name_layout, NameLayout, REASON_DUPLICATE_NAMES,
-    REASON_EMPTY, REASON_LENGTH_MISMATCH, REASON_NON_FINITE, REASON_TOO_MANY_ENTRIES,
-    REASON_UNKNOWN_NAMES, Rejection, shorten_names)
+    check_counts, DEFAULT_MAX_ENTRIES, name_layout, NameLayout, REASON_NON_FINITE, Rejection,
+    REJECTION_REASONS, shorten_names)
 
 __all__ = [
     'DEFAULT_MAX_ENTRIES',
@@ -57,16 +56,7 @@ MISSING_JOINTS: Final = 'missing_joints'
 #: Distinct layouts remembered: a recording with ever new names cannot grow the cache.
 LAYOUT_CACHE_SIZE: Final = 256
 #: Every reason a message is not evaluated (stable strings: summary keys).
-SKIP_REASONS: Final = (
-    MALFORMED_CDR,
-    REASON_EMPTY,
-    REASON_TOO_MANY_ENTRIES,
-    REASON_LENGTH_MISMATCH,
-    REASON_DUPLICATE_NAMES,
-    REASON_UNKNOWN_NAMES,
-    REASON_NON_FINITE,
-    MISSING_JOINTS,
-)
+SKIP_REASONS: Final = (MALFORMED_CDR, *REJECTION_REASONS, MISSING_JOINTS)
 
 
 @dataclass(frozen=True, eq=False)

@@ -16,8 +16,9 @@
 
 One job per module: :mod:`.messages` (the decoded forms and the error type), :mod:`.layout`
 (alignment and the byte skeleton of a JointState layout), :mod:`.parse` (the careful
-per-message parser), :mod:`.decode` (the vectorised batch decoder) and :mod:`.encode` (the
-encoders). Everything public is importable from here.
+per-message parser), :mod:`.decode` (the vectorised batch decoder), :mod:`.encode` (the
+encoders) and :mod:`.markers` (the springs' MarkerArray). Everything public is importable from
+here.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from spring_balance_ros.interface.cdr.encode import (
     encode_float64, encode_joint_states, encode_string, joint_state_effort_prefix,
     JointStateEffortEncoder, split_stamp_ns)
 from spring_balance_ros.interface.cdr.layout import CDR_LITTLE_ENDIAN
+from spring_balance_ros.interface.cdr.markers import encode_marker_array, MarkerArrayEncoder
 from spring_balance_ros.interface.cdr.messages import (
     CdrError, Float64Batch, JointStateBatch, JointStateGroup, JointStateLayout, JointStateMessage,
     MALFORMED_REASONS, MalformedMessage)
@@ -43,11 +45,13 @@ __all__ = [
     'JointStateLayout',
     'JointStateMessage',
     'MalformedMessage',
+    'MarkerArrayEncoder',
     'decode_float64',
     'decode_joint_states',
     'decode_string',
     'encode_float64',
     'encode_joint_states',
+    'encode_marker_array',
     'encode_string',
     'joint_state_effort_prefix',
     'split_stamp_ns',

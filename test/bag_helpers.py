@@ -24,11 +24,14 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 import struct
+from typing import Any
 
 import numpy as np
 from rosbags.typesys import get_typestore, Stores
 
+from helpers import float32
 from spring_balance_ros.interface.cdr import encode_float64, encode_joint_states
+from spring_balance_ros.interface.markers import SpringMarkers
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 JOINT_STATE = 'sensor_msgs/msg/JointState'
@@ -125,3 +128,35 @@ def _string_map(body: bytes, at: int) -> dict[str, str]:
         out[key] = value
     assert at == end
     return out
+
+
+def rosbags_marker_array(markers: SpringMarkers, sec: int, nanosec: int) -> Any:
+    """The springs' MarkerArray as rosbags message objects, every field written out.
+
+    Built from ``markers.fields()`` as the bag tool built it before it had its own encoder
+    (colours rounded to float32, as a deserialised message has them).
+    """
+    t = TYPESTORE.types
+    header = t['std_msgs/msg/Header'](stamp=t['builtin_interfaces/msg/Time'](
+        sec=sec, nanosec=nanosec), frame_id=markers.frame_id)
+    point = t['geometry_msgs/msg/Point']
+    empty = np.empty(0, dtype=np.uint8)
+    items = []
+    for fields in markers.fields():
+        items.append(t['visualization_msgs/msg/Marker'](
+            header=header, ns=fields.ns, id=fields.id, type=fields.type, action=fields.action,
+            pose=t['geometry_msgs/msg/Pose'](
+                position=point(*fields.position),
+                orientation=t['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0)),
+            scale=t['geometry_msgs/msg/Vector3'](*fields.scale),
+            color=t['std_msgs/msg/ColorRGBA'](*float32(fields.rgba)),
+            lifetime=t['builtin_interfaces/msg/Duration'](sec=0, nanosec=0),
+            frame_locked=False, points=[point(*item) for item in fields.points], colors=[],
+            texture_resource='', texture=t['sensor_msgs/msg/CompressedImage'](
+                header=t['std_msgs/msg/Header'](
+                    stamp=t['builtin_interfaces/msg/Time'](sec=0, nanosec=0), frame_id=''),
+                format='', data=empty),
+            uv_coordinates=[], text=fields.text, mesh_resource='',
+            mesh_file=t['visualization_msgs/msg/MeshFile'](filename='', data=empty),
+            mesh_use_embedded_materials=False))
+    return t['visualization_msgs/msg/MarkerArray'](markers=items)

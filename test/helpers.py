@@ -199,3 +199,8 @@ def held_retune(model: Any, payload: Any, workspace_deg: Any) -> Any:
     while not release.exists() and time.monotonic() < deadline:
         time.sleep(0.01)
     return retune_springs(model, payload, workspace_deg)
+
+
+def float32(values: Sequence[float]) -> list[float]:
+    """The values as float32 (ColorRGBA's type) holds them: what deserialising gives back."""
+    return np.asarray(values, dtype=np.float32).astype(float).tolist()

@@ -18,12 +18,17 @@ from __future__ import annotations
 
 from typing import Any
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
+from std_msgs.msg import ColorRGBA, Float64
+from visualization_msgs.msg import Marker, MarkerArray
 
+from helpers import float32
+from spring_balance_ros.interface.markers import SpringMarkers
 from spring_balance_ros.node.graph import Echo, LocalGraph
 from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.node import SpringBalanceNode
@@ -96,3 +101,28 @@ class Outputs:
             and {value.key: value.value for value in self.diagnostics.last.status[0].values}
             == expected.as_dict())
         return {value.key: value.value for value in self.diagnostics.last.status[0].values}
+
+
+def rclpy_marker_array(markers: SpringMarkers, sec: int, nanosec: int) -> MarkerArray:
+    """The springs' MarkerArray as ``visualization_msgs`` messages (other fields: defaults).
+
+    Built from ``markers.fields()`` as the node built it before it published serialised bytes
+    (colours rounded to float32, as a deserialised message has them).
+    """
+    array = MarkerArray()
+    for fields in markers.fields():
+        marker = Marker()
+        marker.header.stamp = Time(sec=sec, nanosec=nanosec)
+        marker.header.frame_id = markers.frame_id
+        marker.ns, marker.id, marker.type, marker.action = (
+            fields.ns, fields.id, fields.type, fields.action)
+        marker.points = [Point(x=x, y=y, z=z) for x, y, z in fields.points]
+        position = marker.pose.position
+        position.x, position.y, position.z = fields.position
+        marker.pose.orientation.w = 1.0
+        marker.scale.x, marker.scale.y, marker.scale.z = fields.scale
+        r, g, b, a = float32(fields.rgba)
+        marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
+        marker.text = fields.text
+        array.markers.append(marker)
+    return array

@@ -17,7 +17,8 @@
 
 The marker endpoints must be the attachment points from Pinocchio's forward kinematics
 (``data.oMi`` of the springs' bodies acting on their attachment points, 1e-9), for planar and
-3-D attachments; the colours must follow the tensions; a re-tune must start the next message
+3-D attachments, and the whole message that of the same markers built as ``visualization_msgs``
+objects; the colours must follow the tensions; a re-tune must start the next message
 with a ``DELETEALL``. With ``monitor_rate_hz`` 50 and 1 kHz input, each monitoring topic carries
 about 50 messages a second while ``~/effort_command`` carries every input.
 """
@@ -39,9 +40,9 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from helpers import CONFIG_DIR
-from node_helpers import start_node
+from node_helpers import rclpy_marker_array, start_node
 from spring_balance_ros.core import load_config
-from spring_balance_ros.interface.markers import LINE, SPHERE, TEXT
+from spring_balance_ros.interface.markers import LINE, MarkerGeometry, SPHERE, TEXT
 from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
 from spring_balance_ros.node.messages import TORQUE_FIELDS
 
@@ -92,9 +93,16 @@ def test_marker_endpoints_are_the_attachment_points(graph: LocalGraph, config_na
     publisher = graph.helper.create_publisher(JointState, 'joint_states', 10)
     assert graph.spin_until(lambda: publisher.get_subscription_count() > 0)
     base = model.robot.base_link
+    expected = None
     for index, q in enumerate(POSES[config_name]):
         array = springs_for(graph, echo, publisher, joint_state_message(
             model.joint_names, q, stamp_ns=(index + 1) * 1_000_000_000))
+        # the whole message, field by field, as visualization_msgs objects of the same markers
+        # (the node publishes serialised bytes of its own encoder)
+        if expected is None:
+            expected = MarkerGeometry(model, {}, scale=node._marker_geometry.scale)
+        assert array == rclpy_marker_array(
+            expected.markers(q, model.evaluate(q).spring_tension), index + 1, 0)
         proximal, distal = pinocchio_points(model, q)
         lines, spheres = by_namespace(array, LINE), by_namespace(array, SPHERE)
         texts = by_namespace(array, TEXT)

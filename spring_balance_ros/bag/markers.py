@@ -13,58 +13,24 @@
 # limitations under the License.
 
 
-"""``/spring_balance/springs`` in a bag: the MarkerArray's CDR from rosbags' typestore.
+"""``/spring_balance/springs`` in a bag: the MarkerArray's CDR and the ticks that get one.
 
-Markers are rare (``--markers-rate``, default 10 per second of log time), so they are built as
-rosbags message objects and serialised one by one, off the per-message path.
+The bytes are those the node publishes on ``~/springs``
+(:func:`spring_balance_ros.interface.cdr.encode_marker_array`, equal to rosbags'
+``serialize_cdr`` of the message), written once per tick of ``--markers-rate``.
 """
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
-from rosbags.typesys import get_typestore, Stores
 
+from spring_balance_ros.interface.cdr import encode_marker_array
 from spring_balance_ros.interface.markers import SpringMarkers
-
-_STORE = get_typestore(Stores.ROS2_JAZZY)
-_TYPES: dict[str, Any] = {
-    name.rsplit('/', 1)[1]: _STORE.types[name] for name in (
-        'visualization_msgs/msg/Marker', 'visualization_msgs/msg/MarkerArray',
-        'std_msgs/msg/Header', 'builtin_interfaces/msg/Time', 'builtin_interfaces/msg/Duration',
-        'geometry_msgs/msg/Pose', 'geometry_msgs/msg/Point', 'geometry_msgs/msg/Quaternion',
-        'geometry_msgs/msg/Vector3', 'std_msgs/msg/ColorRGBA', 'sensor_msgs/msg/CompressedImage',
-        'visualization_msgs/msg/MeshFile')}
-
-
-#: The fields every marker here leaves empty (shared: serialising only reads them).
-_IDENTITY = _TYPES['Quaternion'](0.0, 0.0, 0.0, 1.0)
-_FOREVER = _TYPES['Duration'](sec=0, nanosec=0)
-_NO_TEXTURE = _TYPES['CompressedImage'](
-    header=_TYPES['Header'](stamp=_TYPES['Time'](sec=0, nanosec=0), frame_id=''), format='',
-    data=np.empty(0, dtype=np.uint8))
-_NO_MESH = _TYPES['MeshFile'](filename='', data=np.empty(0, dtype=np.uint8))
 
 
 def marker_array_cdr(markers: SpringMarkers, sec: int, nanosec: int) -> bytes:
     """The CDR of the MarkerArray of ``markers``, every header ``((sec, nanosec), frame_id)``."""
-    t = _TYPES
-    header = t['Header'](stamp=t['Time'](sec=int(sec), nanosec=int(nanosec)),
-                         frame_id=markers.frame_id)
-    point, marker = t['Point'], t['Marker']
-    items = []
-    for fields in markers.fields():
-        items.append(marker(
-            header=header, ns=fields.ns, id=fields.id, type=fields.type, action=fields.action,
-            pose=t['Pose'](position=point(*fields.position), orientation=_IDENTITY),
-            scale=t['Vector3'](*fields.scale), color=t['ColorRGBA'](*fields.rgba),
-            lifetime=_FOREVER, frame_locked=False,
-            points=[point(*item) for item in fields.points], colors=[],
-            texture_resource='', texture=_NO_TEXTURE, uv_coordinates=[], text=fields.text,
-            mesh_resource='', mesh_file=_NO_MESH, mesh_use_embedded_materials=False))
-    return bytes(_STORE.serialize_cdr(t['MarkerArray'](markers=items),
-                                      'visualization_msgs/msg/MarkerArray'))
+    return encode_marker_array(markers, sec, nanosec)
 
 
 class MarkerSchedule:

@@ -29,8 +29,8 @@ Colour: the tension T on a fixed scale, T_max the model's largest tension over i
 
 blue at no tension, red at the workspace maximum (above it: red).
 
-numpy and the core only; :mod:`spring_balance_ros.node.markers` makes ``MarkerArray`` messages
-of it, :mod:`spring_balance_ros.bag.markers` their CDR.
+numpy and the core only; :mod:`spring_balance_ros.interface.cdr.markers` serialises them as a
+``MarkerArray``, the bytes the node publishes and the bag tool writes.
 """
 
 from __future__ import annotations

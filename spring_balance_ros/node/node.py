@@ -74,6 +74,7 @@ from visualization_msgs.msg import MarkerArray
 from spring_balance_ros import resources
 from spring_balance_ros.core import (
     BalanceConfig, BalanceModel, ConfigError, load_config, Payload, SpringBalanceError)
+from spring_balance_ros.interface.cdr import encode_marker_array
 from spring_balance_ros.interface.joint_states import Rejection
 from spring_balance_ros.interface.markers import MarkerGeometry, SPRINGS
 from spring_balance_ros.node import _rclpy_compat as rclpy_compat
@@ -82,7 +83,6 @@ from spring_balance_ros.node.active_model import (
     ActiveModel, build_active_model, output_problem, payload_text, THRESHOLD_FALLBACK)
 from spring_balance_ros.node.diagnostics import balance_report, BalanceReport, BalanceStatistics
 from spring_balance_ros.node.input_loss import InputLossEstimator
-from spring_balance_ros.node.markers import marker_array
 from spring_balance_ros.node.messages import (
     attachments_string, diagnostic_array, float64_cdr, SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
 from spring_balance_ros.node.retuning import (
@@ -543,7 +543,10 @@ class SpringBalanceNode(Node):
                 or self._latest_model is not geometry.model):
             return False
         markers = geometry.markers(evaluation.positions, evaluation.spring_tension)
-        self._springs_publisher.publish(marker_array(markers, self._latest_stamp))
+        stamp = self._latest_stamp
+        # the serialised message (about 20 us against 2 ms for rclpy message objects), so the
+        # joint_states waiting behind this timer on the executor wait little
+        self._springs_publisher.publish(encode_marker_array(markers, stamp.sec, stamp.nanosec))
         self.springs_published += 1
         return True
 

@@ -202,5 +202,5 @@ def held_retune(model: Any, payload: Any, workspace_deg: Any) -> Any:
 
 
 def float32(values: Sequence[float]) -> list[float]:
-    """The values as float32 (ColorRGBA's type) holds them: what deserialising gives back."""
+    """The values rounded to ColorRGBA's single precision, as deserialising gives them back."""
     return np.asarray(values, dtype=np.float32).astype(float).tolist()

@@ -123,7 +123,7 @@ def best_us(function: Callable[[int], object], count: int, repeat: int) -> float
 
 
 def poses(config_file: Path, count: int) -> tuple[Any, MarkerGeometry, list[SpringMarkers]]:
-    """The model, its geometry and the markers of ``count`` random poses (varied tensions)."""
+    """The model, its geometry and the markers of ``count`` random configurations."""
     config = load_config(config_file)
     model = config.build_model()
     geometry = MarkerGeometry(model, config.workspace_deg)

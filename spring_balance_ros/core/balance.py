@@ -41,6 +41,7 @@ preallocated results.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Iterator, Mapping, NamedTuple, Sequence
 
 import numpy as np
@@ -51,6 +52,7 @@ from spring_balance_ros.core.attachments import (
 from spring_balance_ros.core.errors import AttachmentError, JointStateError
 from spring_balance_ros.core.kinematics import dot, Frames, PosePolynomials, Scratch, triple
 from spring_balance_ros.core.robot import Payload, Robot
+from spring_balance_ros.core.single_pose import plan_single_pose, SinglePosePlan
 from spring_balance_ros.core.split import add_pair_terms, build_split_plan, link_lengths, SplitPlan
 from spring_balance_ros.core.springs import ZeroFreeLength
 
@@ -379,20 +381,50 @@ class BalanceModel:
         """Evaluate one configuration (positions in ``joint_names`` order).
 
         Poses from Pinocchio's ``forwardKinematics``, gravity from its
-        ``computeGeneralizedGravity``; the rest as in the batch.
+        ``computeGeneralizedGravity``; the spring side as the batch computes it, with the
+        linear steps folded into one matrix (``single_pose``):
+
+            f = F p,   pi = f[a] f[b] (f[c]),   y = M pi
+
+        then l = sqrt(l^2), the spring laws, and the magnitude sums and efficiencies from
+        abs of the pair block of y.
         """
-        q = np.asarray(positions, dtype=float)
+        q = np.array(positions, dtype=float)
         if q.shape != (len(self.joint_names),):
             raise JointStateError(
                 f'expected {len(self.joint_names)} positions ({", ".join(self.joint_names)}), '
                 f'got shape {q.shape}')
-        robot, data = self.robot, self._data
+        robot, data, plan = self.robot, self._data, self._single_pose
         q_pin = q if self._positions_are_pinocchio else robot.pinocchio_configuration(q)
         pin.forwardKinematics(robot.model, data, q_pin)
         gravity = robot.reduce_torque(np.array(
             pin.computeGeneralizedGravity(robot.model, data, q_pin)))
-        springs = self._spring_columns(robot.tree.poses_from_placements(data.oMi))
-        spring_torque = springs.spring_torque[:, 0]
+        placements = data.oMi
+        stacked = np.array([placements[body].homogeneous for body in plan.bodies])
+        forms = plan.forms @ stacked.take(plan.placement_index)
+        products = forms.take(plan.first)
+        products *= forms.take(plan.second)
+        if plan.third.size:
+            products[plan.cubic_start:] *= forms.take(plan.third)
+        linear = plan.linear @ products
+        length = np.sqrt(linear[plan.squared_length])
+        tension, energy = self._tension_and_energy(length[:, None])
+        tension, energy = tension[:, 0], energy[:, 0]
+        spring_torque = linear[plan.zfl_torque]
+        if self._other_springs.size:
+            others = self._other_springs
+            per_length = tension[others] / np.maximum(length[others], _LENGTH_FLOOR)
+            spring_torque = spring_torque + self._other_moment_scatter @ (
+                linear[plan.other_moments] * per_length[self._other_entry_spring])
+        joints = len(self.joint_names)
+        signed = linear[plan.signed]
+        sums = self._magnitude_sums @ np.abs(linear[plan.pair_block])
+        ratios = len(sums) - joints >> 1  # e_1..e_n, e_sys, e_S per spring
+        denominator = sums[joints + ratios:]
+        efficiency = np.divide(sums[joints:joints + ratios], denominator,
+                               out=np.ones(ratios), where=denominator > self._single_floor)
+        if self._efficiency_undefined.size:
+            efficiency[joints + 1 + self._efficiency_undefined] = np.nan
         return Evaluation(
             joint_names=self.joint_names,
             spring_names=self.spring_names,
@@ -400,16 +432,38 @@ class BalanceModel:
             gravity_torque=gravity,
             spring_torque=spring_torque,
             residual_torque=gravity - spring_torque,
-            balancing_torque=springs.balancing_torque[:, 0],
-            internal_torque=springs.internal_torque[:, 0],
-            counter_torque=springs.counter_torque[:, 0],
-            joint_efficiency=springs.joint_efficiency[:, 0],
-            system_efficiency=springs.system_efficiency[0, 0],
-            spring_efficiency=springs.spring_efficiency[:, 0],
-            spring_length=springs.spring_length[:, 0],
-            spring_tension=springs.spring_tension[:, 0],
-            spring_energy=springs.spring_energy[:, 0],
+            balancing_torque=signed[:joints],
+            internal_torque=signed[joints:],
+            counter_torque=sums[:joints],
+            joint_efficiency=efficiency[:joints],
+            system_efficiency=efficiency[joints],
+            spring_efficiency=efficiency[joints + 1:],
+            spring_length=length,
+            spring_tension=tension,
+            spring_energy=energy,
         )
+
+    @cached_property
+    def _single_pose(self) -> SinglePosePlan:
+        """The folded linear steps of ``evaluate`` (built at its first call)."""
+        pair_terms = self._pair_terms
+        moments = self._moment_terms
+        zfl_entries = self._zfl_moment_scatter.shape[1]
+        return plan_single_pose(
+            self._polynomials, self.robot.tree._homogeneous_index,
+            squared_length_terms=self._squared_length_terms,
+            zfl_moment_terms=slice(moments.start, moments.start + zfl_entries),
+            zfl_moment_scatter=self._zfl_moment_scatter,
+            other_moment_terms=slice(moments.start + zfl_entries, moments.stop),
+            pair_torque_terms=pair_terms.torque,
+            pseudo_terms=pair_terms.pseudo,
+            pair_reduce=self._pair_reduce,
+            split_sums=self._split_sums,
+        )
+
+    @cached_property
+    def _single_floor(self) -> np.ndarray:
+        return self._efficiency_floor[:, 0]
 
     def evaluate_batch(
         self, positions: np.ndarray, *, chunk: int = DEFAULT_CHUNK

@@ -21,6 +21,7 @@ computed from Pinocchio's frame placements, the split against the spring torque.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
@@ -163,12 +164,21 @@ def test_the_split_sums_to_the_spring_torque_with_zero_length_links(robot) -> No
                                evaluation.spring_torque, rtol=0, atol=1e-9)
     assert np.all(np.isfinite(evaluation.system_efficiency))
     assert all(length > 0 for length in model.link_length_by_body.values())
-    # Panda: joints 1 and 2 share an origin, so link1 has a zero joint-to-joint segment
+    # Panda: joints 1 and 2 share an origin, so link1 has a zero joint-to-joint segment. Joint 1
+    # is vertical, so link1 is ground for the split (the 1 m reference length); counted as
+    # moving (split_ground: base) its length is twice its CoM distance
     if name == 'panda':
         link1 = model.robot.link_body('panda_link1')[0]
         assert np.allclose(model.robot.tree.placement_translation[link1 + 1], 0.0)
-        assert model.link_length_by_body[link1] == pytest.approx(
+        assert model.split_ground_links == ('panda_link0', 'panda_link1')
+        assert model.link_length_by_body[link1] == 1.0
+        base_only = dataclasses.replace(config, options=dataclasses.replace(
+            config.options, split_ground='base')).build_model()
+        assert base_only.link_length_by_body[link1] == pytest.approx(
             2 * np.linalg.norm(model.robot.body_com(link1)))
+        moving = base_only.evaluate_batch(q)
+        np.testing.assert_allclose(moving.balancing_torque + moving.internal_torque,
+                                   moving.spring_torque, rtol=0, atol=1e-9)
 
 
 def test_the_mimic_finger_follows_its_joint() -> None:
@@ -296,7 +306,10 @@ def test_report_joint_efficiency_is_one_where_the_spring_meets_the_axis(
     evaluation = model.evaluate_batch(q)
     assert np.abs(evaluation.spring_torque[:, column]).max() < 1e-12
     assert np.all(evaluation.joint_efficiency[:, column] == 1.0)
-    assert np.all(evaluation.joint_efficiency[:, 1] == 0.5)  # joint 2: all counter-torque
+    # joint 2: the spring starts on link1, ground for the split (joint 1 is vertical): all
+    # balancing, where joint 3's 1 is the 0/0 rule (no torque there at all)
+    assert np.all(evaluation.joint_efficiency[:, 1] == 1.0)
+    assert np.all(evaluation.balancing_torque[:, 1] != 0.0)
     code, out, err = cli('report', str(path), f'--at={at_text(q[0])}', '--json')
     assert code == 0, err
     assert json.loads(out)['joint_efficiency'][column] == 1.0

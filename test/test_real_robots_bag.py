@@ -168,7 +168,7 @@ def test_joint_efficiency_is_one_where_the_spring_meets_the_axis(
     assert result['mean_joint_efficiency'][column] == 1.0
     efficiency = csv_columns(tmp_path / 'e.csv', 'joint_efficiency', result['joints'])
     assert efficiency.shape == (COUNT, 8) and np.all(efficiency[:, column] == 1.0)
-    assert np.all(efficiency[:, 1] == 0.5)
+    assert np.all(efficiency[:, 1] == 1.0)  # joint 2: all balancing (link1 is ground)
 
 
 def test_without_the_hold_the_fingerless_recording_exits_2(

@@ -128,7 +128,7 @@ def test_joint_efficiency_is_one_where_the_spring_meets_the_axis(
     for index in range(5):
         arm, message = send_arm(outputs, rng, stamp_ns=index + 1)
         efficiency = np.asarray(outputs.torques['joint_efficiency'].last.effort)
-        assert efficiency[column] == 1.0 and efficiency[1] == 0.5
+        assert efficiency[column] == 1.0 and efficiency[1] == 1.0  # joint 2: all balancing
         assert_equal_to_core(outputs, model, np.append(arm, 0.0), message)
 
 

@@ -108,6 +108,7 @@ def _report(args: argparse.Namespace, config: Any, outputs: Outputs) -> dict[str
             'com': list(config.payload.com)},
         'springs': [spring.to_dict() for spring in model.springs],
         'peak_counter_torque': model.peak_counter_torque.tolist(),
+        'split_ground': list(model.split_ground_links),
         'split_excluded': dict(model.split_excluded),
         'spring_efficiency_undefined': model.spring_efficiency_reasons,
         'robot_notes': list(model.robot.notes),
@@ -197,6 +198,9 @@ def format_text(result: dict[str, Any]) -> str:
                                    result['spring_efficiency']))
         lines.append(f'at q: system efficiency {result["system_efficiency"]:.4f}; '
                      f'spring efficiency {efficiencies}')
+    if len(result['split_ground']) > 1:
+        lines.append(f'split ground: {", ".join(result["split_ground"])} (the base and the links '
+                     f'only vertical joints move)')
     for name, reason in result['split_excluded'].items():
         lines.append(f'note: {name} left out of the split: {reason}')
     lines.extend(f'note: {note}' for note in result['robot_notes'])

@@ -53,7 +53,8 @@ from spring_balance_ros.core.errors import AttachmentError, JointStateError
 from spring_balance_ros.core.kinematics import dot, Frames, PosePolynomials, Scratch, triple
 from spring_balance_ros.core.robot import Payload, Robot
 from spring_balance_ros.core.single_pose import plan_single_pose, SinglePosePlan
-from spring_balance_ros.core.split import add_pair_terms, build_split_plan, link_lengths, SplitPlan
+from spring_balance_ros.core.split import (
+    add_pair_terms, build_split_plan, link_lengths, split_ground_bodies, SplitPlan)
 from spring_balance_ros.core.springs import ZeroFreeLength
 
 DEFAULT_CHUNK = 4096
@@ -131,6 +132,7 @@ class BalanceOptions:
     link_lengths: Mapping[str, float] = field(default_factory=dict)
     distal_joints: Mapping[str, str] = field(default_factory=dict)
     tips: Mapping[str, Sequence[float]] = field(default_factory=dict)
+    split_ground: str = 'auto'
 
 
 class BalanceModel:
@@ -162,11 +164,16 @@ class BalanceModel:
         geometry = PlanarGeometry(robot, neutral, self.options.distal_joints, self.options.tips)
         self.resolved: tuple[ResolvedSpring, ...] = resolve_springs(
             robot, self.springs, geometry)
+        try:
+            ground = split_ground_bodies(robot, self.options.split_ground)
+        except ValueError as err:
+            raise AttachmentError(str(err)) from err
+        self.split_ground_bodies = ground
         lengths = link_lengths(robot, [item for item in self.resolved
                                        if isinstance(item.spring.law, ZeroFreeLength)],
-                               neutral.origin[0], self.options.link_lengths)
+                               neutral.origin[0], self.options.link_lengths, ground)
         self.link_length_by_body = lengths
-        self.plan: SplitPlan = build_split_plan(robot, self.resolved, lengths)
+        self.plan: SplitPlan = build_split_plan(robot, self.resolved, lengths, ground)
         self._prepare_arrays()
         self.peak_counter_torque = self._peak_counter_torque()
 
@@ -179,6 +186,17 @@ class BalanceModel:
     def with_springs(self, springs: Sequence[Spring]) -> BalanceModel:
         """The same robot with other springs."""
         return BalanceModel(self.robot, springs, options=self.options)
+
+    @property
+    def split_ground_links(self) -> tuple[str, ...]:
+        """The links the split counts as ground, the base link first.
+
+        With ``robot.split_ground: auto`` (the default) the links that only vertical joints
+        move follow it (see ``split.split_ground_bodies``).
+        """
+        robot = self.robot
+        return tuple(robot.base_link if body == 0 else robot.body_link(body)
+                     for body in sorted(self.split_ground_bodies))
 
     @property
     def split_excluded(self) -> Mapping[str, str]:

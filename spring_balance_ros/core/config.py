@@ -35,6 +35,7 @@ from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
 from spring_balance_ros.core.model_checks import check_model, check_workspace_ranges
 from spring_balance_ros.core.packages import is_package_uri, resolve_package_uri
 from spring_balance_ros.core.robot import DEFAULT_GRAVITY, Payload, Robot
+from spring_balance_ros.core.split import SPLIT_GROUND_RULES
 from spring_balance_ros.core.springs import (
     ConstantForce, law_to_dict, LAWS, Linear, Pneumatic, SpringLaw, ZeroFreeLength)
 from spring_balance_ros.core.text_input import load_yaml_file
@@ -42,7 +43,8 @@ from spring_balance_ros.core.validation import (
     MIN_GRAVITY, parse_float, quantity_error, short_repr)
 
 TOP_LEVEL_KEYS = ('robot', 'workspace', 'payload', 'springs')
-ROBOT_KEYS = ('urdf', 'base_link', 'gravity', 'link_lengths', 'distal_joints', 'tips', 'hold')
+ROBOT_KEYS = ('urdf', 'base_link', 'gravity', 'link_lengths', 'distal_joints', 'tips', 'hold',
+              'split_ground')
 PAYLOAD_KEYS = ('link', 'mass', 'com')
 LAW_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
     # law: (required, optional)
@@ -169,6 +171,8 @@ class BalanceConfig:
                               for name, item in value.items()}
         if self.hold:
             robot['hold'] = {name: float(value) for name, value in self.hold.items()}
+        if self.options.split_ground != 'auto':
+            robot['split_ground'] = self.options.split_ground
         result: dict[str, Any] = {'robot': robot}
         if self.workspace_deg:
             result['workspace'] = {name: list(pair) for name, pair in self.workspace_deg.items()}
@@ -389,6 +393,12 @@ def parse_config(raw: Any, *, source: str = '<config>', base_dir: Path | None = 
     hold_fields = _name_map(source, 'robot.hold', robot_raw.get('hold'))
     hold = {str(name): hold_fields.number(name, kind='position')
             for name in hold_fields.mapping}
+    split_ground = (robot_fields.string('split_ground') if robot_fields.has('split_ground')
+                    else 'auto')
+    if split_ground not in SPLIT_GROUND_RULES:
+        raise robot_fields.error(
+            'split_ground', f'must be one of {", ".join(SPLIT_GROUND_RULES)}, '
+                            f'got {split_ground!r}')
 
     workspace: dict[str, tuple[float, float]] = {}
     ranges = _name_map(source, 'workspace', raw.get('workspace'))
@@ -425,7 +435,7 @@ def parse_config(raw: Any, *, source: str = '<config>', base_dir: Path | None = 
         base_link=base_link,
         gravity=gravity,  # type: ignore[arg-type]
         options=BalanceOptions(link_lengths=link_lengths, distal_joints=distal_joints,
-                               tips=tips),
+                               tips=tips, split_ground=split_ground),
         payload=payload,
         workspace_deg=workspace,
         springs=springs,

@@ -21,8 +21,16 @@ Then
     U_s = 1/2 k sum_t abs(w_t)^2 + k sum_{t<t'} w_t . w_t'
 
 and pair (t, t') turns only with the joints between b_t and b_t'; at such a revolute joint n (unit
-world axis z_n) its spring torque is ``k z_n . (w_t x w_t')``. Pairs whose t is the ground (b_0 is
-body 0) balance gravity; pairs between two moving bodies are internal counter-torque.
+world axis z_n) its spring torque is ``k z_n . (w_t x w_t')``. Pairs between a ground segment and
+a moving one balance gravity; pairs between two moving bodies are internal counter-torque.
+
+The split's ground (``split_ground_bodies``) is the base and, by default, every body that only
+gravity-neutral joints move: revolute joints whose axis is vertical, like the turntable joint 1
+of most 6- and 7-DOF arms. Turning such a joint changes no height, so for gravity the body it
+moves is as good as the base: a spring from the shoulder of a UR5 or a Panda to its upper arm
+is a ground spring of the vertical-plane arm beyond it, as a spring from the base is on the
+papers' planar arms (which have no such joint: their ground is the base alone). A pair of two
+ground segments spans only gravity-neutral joints; it balances nothing and is counter-torque.
 
 ``SplitPlan`` is the index bookkeeping: which points make each segment, which segments make each
 pair, which joints a pair spans, and each pair's normalisation ``r_t r_t'`` (pseudo-stiffness).
@@ -44,6 +52,10 @@ from spring_balance_ros.core.robot import Robot
 from spring_balance_ros.core.springs import ZeroFreeLength
 
 REFERENCE_LENGTH = 1.0  # r of the ground link in pseudo-stiffness, m (Juang et al. 2022: r_1 = 1)
+#: ``robot.split_ground``: 'auto' (the base and the bodies only vertical joints move) or 'base'.
+SPLIT_GROUND_RULES = ('auto', 'base')
+#: abs(z x g) / abs(g) below this: a revolute axis z is vertical (gravity-neutral).
+VERTICAL_TOLERANCE = 1e-9
 LENGTH_TOLERANCE = 1e-12  # m: a shorter segment is zero (joints sharing an origin)
 PARALLEL_TOLERANCE = 1e-12  # abs(w x z) / abs(w) below this: w along the joint axis
 
@@ -71,7 +83,8 @@ class SplitPlan:
     pair_spring
         Spring index of each pair.
     pair_ground
-        Whether the pair's first segment lies on the ground.
+        Whether the pair is a balancing one: its first segment on a ground body, its second on
+        a moving one.
     pair_span
         ``(P, nv)``: 1 where the pair's torque acts on that model joint.
     efficiency_x, efficiency_y
@@ -137,12 +150,36 @@ def add_pair_terms(
     return PairTerms(torque=slice(start, middle), pseudo=slice(middle, polynomials.term_count))
 
 
-def _classify(resolved: ResolvedSpring) -> tuple[str | None, str]:
+def split_ground_bodies(robot: Robot, rule: str = 'auto') -> frozenset[int]:
+    """The bodies the split counts as ground (see the module docstring).
+
+    ``'base'``: body 0 alone. ``'auto'``: body 0, and every body whose joint is revolute about
+    a vertical axis (parallel to ``robot.gravity``) and whose parent is ground; such an axis
+    stays vertical in every configuration, since every joint above it turns about the vertical
+    too.
+    """
+    if rule not in SPLIT_GROUND_RULES:
+        raise ValueError(f'split ground rule {rule!r} is not one of {SPLIT_GROUND_RULES}')
+    ground = {0}
+    if rule == 'base':
+        return frozenset(ground)
+    tree = robot.tree
+    down = np.asarray(robot.gravity, dtype=float)
+    down = down / np.linalg.norm(down)
+    axes = tree.neutral_axes
+    for body in range(1, tree.body_count):  # parents come before their children
+        if (int(tree.parents[body]) in ground and not tree.prismatic[body]
+                and np.linalg.norm(np.cross(axes[body], down)) < VERTICAL_TOLERANCE):
+            ground.add(body)
+    return frozenset(ground)
+
+
+def _classify(resolved: ResolvedSpring, ground: frozenset[int]) -> tuple[str | None, str]:
     """Spring-efficiency class and, when undefined, the reason."""
     spring = resolved.spring
     if len(resolved.path) == 2:
         return MONO_ARTICULATED, ''
-    if resolved.path[0] == 0:
+    if resolved.path[0] in ground:
         return GROUND_CONNECTED, ''
     angles = (spring.proximal.angle_deg, spring.distal.angle_deg)
     if spring.proximal.planar and spring.distal.planar:
@@ -162,16 +199,18 @@ def link_lengths(
     resolved: Sequence[ResolvedSpring],
     neutral_origins: np.ndarray,
     configured: Mapping[str, float],
+    ground: frozenset[int] = frozenset({0}),
 ) -> dict[int, float]:
     """Length r_t of every body on a split spring's path (pseudo-stiffness normalisation).
 
-    Ground: the reference length (1 m). A configured ``robot.link_lengths`` entry wins; else the
+    Ground (every body of ``ground``): the reference length (1 m). A configured
+    ``robot.link_lengths`` entry wins; else the
     distance from the body's joint to its child joint (several children: the farthest); where
     that is zero (a terminal link, or joints that share an origin, as at a spherical shoulder
     or wrist) twice the distance of its centre of mass from its joint; where that is zero too,
     the reference length. Never an error: the length only scales pseudo-stiffnesses.
     """
-    by_body: dict[int, float] = {0: REFERENCE_LENGTH}
+    by_body: dict[int, float] = {body: REFERENCE_LENGTH for body in ground}
     for link, length in configured.items():
         body, _ = robot.link_body(link)
         by_body[body] = float(length)
@@ -233,8 +272,11 @@ def build_split_plan(
     robot: Robot,
     resolved: Sequence[ResolvedSpring],
     lengths: Mapping[int, float],
+    ground: frozenset[int] = frozenset({0}),
 ) -> SplitPlan:
     """Pair terms of every zero-free-length spring whose path has only revolute joints.
+
+    ``ground`` are the split's ground bodies (``split_ground_bodies``).
 
     Pairs with a zero-length segment (a point on a joint origin, joints sharing an origin) and
     (pair, joint) entries that are identically zero (see ``_identically_zero``) are left out:
@@ -259,7 +301,7 @@ def build_split_plan(
             excluded[spring.name] = (
                 f'prismatic joint {prismatic[0]} on the spring path: the split is undefined')
             continue
-        spring_class, reason = _classify(item)
+        spring_class, reason = _classify(item, ground)
         classes[spring.name] = spring_class or reason
         path = item.path
         last = len(path) - 1
@@ -280,9 +322,9 @@ def build_split_plan(
                            for position in range(first + 1, second + 1)
                            if not _identically_zero(robot, path, vectors, first, second,
                                                     position)]
-                ground = first == 0 and path[0] == 0
+                balancing_pair = path[first] in ground and path[second] not in ground
                 if spring_class == GROUND_CONNECTED:
-                    balancing = ground
+                    balancing = balancing_pair
                 elif spring_class == PLANAR_00:
                     balancing = first == 0
                 elif spring_class == PLANAR_180_180:
@@ -293,7 +335,8 @@ def build_split_plan(
                 pairs.append((
                     first_segment + first, first_segment + second,
                     spring.law.stiffness, lengths[path[first]] * lengths[path[second]],
-                    index, ground, spanned, defined and balancing, defined and not balancing,
+                    index, balancing_pair, spanned, defined and balancing,
+                    defined and not balancing,
                 ))
     pair_count = len(pairs)
     span = np.zeros((pair_count, nv))

@@ -90,7 +90,8 @@ def test_linear_spring_jacobian_with_free_length_and_preload(ur5):
     fit = SpringFit(problem.robot, problem.options, problem.springs, parameters, positions)
     values = values_of(problem.springs, parameters)
     torque, jacobian = fit.evaluate(values)
-    fitted = problem.model([springs[0], springs[2]]).evaluate_batch(positions).spring_torque
+    forearm = next(spring for spring in springs if spring.name == 's_shoulder_forearm')
+    fitted = problem.model([springs[0], forearm]).evaluate_batch(positions).spring_torque
     np.testing.assert_allclose(torque, fitted, rtol=0, atol=1e-10)
     numeric = _finite_difference(fit, values)
     np.testing.assert_allclose(jacobian, numeric, rtol=0, atol=1e-6 * np.abs(numeric).max())

@@ -99,7 +99,9 @@ def test_bytes_are_rosbags_serialisation_as_tensions_change(
         texts = [m.text for m in deserialize_message(raw, MarkerArray).markers if m.ns == TEXT]
         assert texts[number % count] == f'{model.spring_names[number % count]}: {value:.1f} N'
         lengths.add(len(texts[number % count]))
-    assert len(lengths) == 4  # 3, 4, 6 and 8 characters of value: the later fields move
+    # at least 3, 4, 6 and 8 characters of value (names of other lengths add more): the later
+    # fields move
+    assert len(lengths) >= 4
 
 
 def test_nan_and_infinite_tensions_are_red_labelled_and_serialised() -> None:

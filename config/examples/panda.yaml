@@ -1,10 +1,14 @@
 # Franka Emika Panda (7 DOF + fingers) from example-robot-data (pip install example-robot-data,
-# or pip install 'spring_balance_ros[examples]'). Three zero-free-length springs from the
-# shoulder (panda_link1, which only turns about the vertical axis) to the upper arm (link2,
-# link3) and the forearm (link4), at 3-D points in the link frames (m). The points on link1
-# sit above the joint-2 axis, offset along it beside the arm. s13 ends on the joint-3 axis, so it
-# applies no torque there. The stiffnesses are a least-squares fit of the gravity torque of
-# joints 2 and 4 over the joint ranges (s12 and s13, alike, share the upper arm).
+# or pip install 'spring_balance_ros[examples]'). Four zero-free-length springs from the shoulder
+# (panda_link1, which only turns about the vertical axis, so the split counts it as ground) to
+# the upper arm (link2, link3) and the forearm (link4, two springs), at 3-D points in the link
+# frames (m). Designed with
+#   spring_balance design config/examples/panda_bare.yaml -o panda.yaml --add-springs \
+#     panda_link1:panda_link2,panda_link1:panda_link3,panda_link1:panda_link4,panda_link1:panda_link4
+# (values rounded): they carry about 93 % of the peak gravity torque at joint 2, 88 % at joint 3
+# and 84 % at joint 4 over the joint ranges, near the floor of what springs on these links can
+# carry (95, 90 and 87 %). The brackets reach up to 0.39 m from the link origins (the design's
+# default bound).
 #
 # panda_finger_joint1 (prismatic; panda_finger_joint2 mimics it) is held at 0.0 m where joint
 # states omit it. No link_lengths: the shoulder's and wrist's coincident joints are
@@ -15,14 +19,18 @@ robot:
   hold: {panda_finger_joint1: 0.0}
 springs:
   - name: s12
-    stiffness: 660.0
-    proximal: {link: panda_link1, point: [0.0, 0.1, 0.1]}
-    distal: {link: panda_link2, point: [0.0, -0.25, 0.1]}
+    stiffness: 82.0
+    proximal: {link: panda_link1, point: [-0.3160, 0.3160, -0.3141]}
+    distal: {link: panda_link2, point: [-0.3141, 0.3160, -0.2603]}
   - name: s13
-    stiffness: 585.0
-    proximal: {link: panda_link1, point: [0.0, -0.1, 0.12]}
-    distal: {link: panda_link3, point: [0.0, 0.0, -0.08]}
+    stiffness: 83.0
+    proximal: {link: panda_link1, point: [0.0061, 0.0633, 0.3160]}
+    distal: {link: panda_link3, point: [0.2800, 0.1174, 0.3160]}
   - name: s14
-    stiffness: 66.0
-    proximal: {link: panda_link1, point: [0.0, 0.12, 0.15]}
-    distal: {link: panda_link4, point: [-0.04, 0.2, 0.0]}
+    stiffness: 68.2
+    proximal: {link: panda_link1, point: [-0.0091, -0.1300, 0.3928]}
+    distal: {link: panda_link4, point: [-0.1016, 0.3928, 0.0152]}
+  - name: s14_2
+    stiffness: 68.4
+    proximal: {link: panda_link1, point: [-0.0079, -0.1291, -0.3928]}
+    distal: {link: panda_link4, point: [0.0998, -0.3928, -0.0849]}

@@ -1,23 +1,26 @@
 # Universal Robots UR5 (6 DOF) from example-robot-data (pip install example-robot-data, or pip
 # install 'spring_balance_ros[examples]'). Three zero-free-length springs from the shoulder
-# (shoulder_link, which only turns about the vertical axis) to the upper arm and the forearm,
-# at 3-D points in the link frames (m): brackets above the shoulder-lift axis, offset along it
-# beside the arm. The stiffnesses are a least-squares fit of the gravity torque of the shoulder
-# lift and the elbow over the joint ranges (the two upper-arm springs share it). Workspace:
-# the URDF limits.
+# (shoulder_link, which only turns about the vertical axis, so the split counts it as ground)
+# to the upper arm and the forearm (two), at 3-D points in the link frames (m). Designed with
+#   spring_balance design config/examples/ur5_bare.yaml -o ur5.yaml --add-springs \
+#     shoulder_link:upper_arm_link,shoulder_link:forearm_link,shoulder_link:forearm_link
+# (values rounded): they carry about 99.7 % of the peak gravity torque of the shoulder lift and
+# 98.9 % of the elbow's over the joint ranges, the floor of what springs on these links can
+# carry. The brackets reach up to 0.44 m from the link origins (the design's default bound).
+# Workspace: the URDF limits.
 robot:
   urdf: package://example-robot-data/robots/ur_description/urdf/ur5_robot.urdf
   gravity: [0.0, 0.0, -9.81]
 springs:
   - name: s_shoulder_upper_arm
-    stiffness: 606.0
-    proximal: {link: shoulder_link, point: [0.0, 0.2, 0.12]}
-    distal: {link: upper_arm_link, point: [0.0, 0.065, 0.25]}
-  - name: s_shoulder_upper_arm_2
-    stiffness: 606.0
-    proximal: {link: shoulder_link, point: [0.0, 0.07, 0.12]}
-    distal: {link: upper_arm_link, point: [0.0, -0.065, 0.25]}
+    stiffness: 152.0
+    proximal: {link: shoulder_link, point: [0.4415, 0.4415, 0.0246]}
+    distal: {link: upper_arm_link, point: [0.4415, -0.3787, 0.0090]}
   - name: s_shoulder_forearm
-    stiffness: 108.0
-    proximal: {link: shoulder_link, point: [0.0, 0.1, 0.15]}
-    distal: {link: forearm_link, point: [0.0, 0.08, 0.2]}
+    stiffness: 51.9
+    proximal: {link: shoulder_link, point: [-0.4091, 0.4333, 0.2081]}
+    distal: {link: forearm_link, point: [-0.3628, 0.1575, -0.0696]}
+  - name: s_shoulder_forearm_2
+    stiffness: 60.0
+    proximal: {link: shoulder_link, point: [0.3947, 0.4391, 0.3622]}
+    distal: {link: forearm_link, point: [0.3139, -0.2954, 0.0602]}

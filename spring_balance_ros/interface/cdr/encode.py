@@ -103,7 +103,8 @@ def _value_matrix(
     return array
 
 
-def _check_text(name: str, value: object) -> str:
+def check_text(name: str, value: object) -> str:
+    """``value`` if it is a str that UTF-8 can encode, else CdrError naming ``name``."""
     if not isinstance(value, str):
         raise CdrError(f'{name} must be a str, got {type(value).__name__}')
     try:
@@ -178,7 +179,7 @@ def encode_joint_states(
     """
     if isinstance(names, str) or not isinstance(names, Sequence):
         raise CdrError(f'names must be a sequence of str, got {type(names).__name__}')
-    names = tuple(_check_text(f'names[{k}]', name) for k, name in enumerate(names))
+    names = tuple(check_text(f'names[{k}]', name) for k, name in enumerate(names))
     j = len(names)
     effort_m = _value_matrix('effort', effort, None, j)
     n = effort_m.shape[0]
@@ -189,14 +190,14 @@ def encode_joint_states(
     counts = (position_m.shape[1], velocity_m.shape[1], effort_m.shape[1])
 
     if isinstance(frame_id, str):
-        layout = JointStateLayout(_check_text('frame_id', frame_id), names, *counts)
+        layout = JointStateLayout(check_text('frame_id', frame_id), names, *counts)
         return _encode_run(layout, sec, nanosec, (position_m, velocity_m, effort_m))
 
     if not isinstance(frame_id, Sequence) or len(frame_id) != n:
         raise CdrError(f'frame_id must be a str or a sequence of {n} str')
     runs: dict[str, list[int]] = {}
     for k, text in enumerate(frame_id):
-        runs.setdefault(_check_text(f'frame_id[{k}]', text), []).append(k)
+        runs.setdefault(check_text(f'frame_id[{k}]', text), []).append(k)
     out: list[bytes] = [b''] * n
     for text, members in runs.items():
         rows = np.asarray(members, dtype=np.int64)

@@ -46,6 +46,7 @@ from __future__ import annotations
 import struct
 from typing import Final
 
+from spring_balance_ros.interface.cdr.encode import check_text
 from spring_balance_ros.interface.cdr.layout import CDR_LITTLE_ENDIAN
 from spring_balance_ros.interface.cdr.messages import CdrError
 from spring_balance_ros.interface.markers import (
@@ -179,12 +180,7 @@ class MarkerArrayEncoder:
     """
 
     def __init__(self, frame_id: str, spring_count: int) -> None:
-        if not isinstance(frame_id, str):
-            raise CdrError(f'frame_id must be a str, got {type(frame_id).__name__}')
-        try:
-            frame_id.encode()
-        except UnicodeEncodeError as err:
-            raise CdrError(f'frame_id is not encodable as UTF-8: {err.reason}') from None
+        check_text('frame_id', frame_id)
         if spring_count < 0:
             raise CdrError(f'spring_count must be >= 0, got {spring_count}')
         self.frame_id = frame_id

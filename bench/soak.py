@@ -57,13 +57,8 @@ RSS_TARGET_KB = 1024
 
 
 def _environment(domain_id: int) -> dict[str, str]:
-    environment = dict(os.environ)
-    environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    environment['ROS_DOMAIN_ID'] = str(domain_id)
-    environment['PYTHONPATH'] = os.pathsep.join(
-        [str(REPOSITORY)] + [item for item in environment.get('PYTHONPATH', '').split(os.pathsep)
-                             if item])
-    return environment
+    from spring_balance_ros.node.graph import node_process_environment
+    return node_process_environment(domain_id, source_root=REPOSITORY)
 
 
 def rss_kb(pid: int) -> int:

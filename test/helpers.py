@@ -40,13 +40,8 @@ NODE_TEST_DOMAIN_ID = int(os.environ.get('ROS_DOMAIN_ID') or 61)
 
 def node_environment(domain_id: int = NODE_TEST_DOMAIN_ID) -> dict[str, str]:
     """The environment of a node process a test starts: localhost DDS, ``domain_id``, this tree."""
-    environment = dict(os.environ)
-    environment['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
-    environment['ROS_DOMAIN_ID'] = str(domain_id)
-    environment['PYTHONPATH'] = os.pathsep.join(
-        [str(REPO)] + [item for item in environment.get('PYTHONPATH', '').split(os.pathsep)
-                       if item])
-    return environment
+    from spring_balance_ros.node.graph import node_process_environment
+    return node_process_environment(domain_id, source_root=REPO)
 
 
 # -- small URDFs -------------------------------------------------------------------------------

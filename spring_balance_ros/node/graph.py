@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from array import array
 import os
+from pathlib import Path
 import time
 from typing import Any, Callable, Generic, Sequence, TypeVar
 
@@ -59,6 +60,21 @@ def use_localhost_discovery(*, force: bool = False) -> None:
     """
     if force or not os.environ.get(DISCOVERY_RANGE_VARIABLE):
         os.environ[DISCOVERY_RANGE_VARIABLE] = 'LOCALHOST'
+
+
+def node_process_environment(domain_id: int, *, source_root: Path | str) -> dict[str, str]:
+    """The environment of a node process started from here.
+
+    This process's environment with localhost discovery, ``ROS_DOMAIN_ID`` = ``domain_id`` and
+    ``source_root`` first on ``PYTHONPATH`` (so that the child imports the same tree).
+    """
+    environment = dict(os.environ)
+    environment[DISCOVERY_RANGE_VARIABLE] = 'LOCALHOST'
+    environment[DOMAIN_ID_VARIABLE] = str(domain_id)
+    environment['PYTHONPATH'] = os.pathsep.join(
+        [str(source_root)] + [item for item in environment.get('PYTHONPATH', '').split(os.pathsep)
+                              if item])
+    return environment
 
 
 def joint_state_message(names: Sequence[str], positions: Sequence[float], *,

@@ -373,18 +373,27 @@ class BalanceModel:
         """Each spring's proximal P and distal D, ``(S, 3)`` each, in the world (base) frame.
 
         P = o_i + R_i p_i for the attachment p_i fixed in body i (likewise D in body j), with
-        the body frames of ``JointTree.forward`` at one configuration (``joint_names`` order).
-        The world frame is the URDF root's.
+        Pinocchio's placements ``oMi`` at one configuration (``joint_names`` order). The world
+        frame is the URDF root's.
         """
         q = np.asarray(positions, dtype=float)
         if q.shape != (len(self.joint_names),):
             raise JointStateError(
                 f'expected {len(self.joint_names)} positions ({", ".join(self.joint_names)}), '
                 f'got shape {q.shape}')
-        robot = self.robot
-        proximal, distal = self._attachment_points(
-            robot.tree.forward(robot.full_positions(q[None, :])))
-        return proximal[0], distal[0]
+        robot, data = self.robot, self._attachment_data
+        q_pin = q if self._positions_are_pinocchio else robot.pinocchio_configuration(q)
+        pin.forwardKinematics(robot.model, data, q_pin)
+        placements = data.oMi
+        points = np.array([placements[int(body)].act(local) for body, local in
+                           zip(self._attachment_bodies, self._attachment_locals)]).reshape(-1, 3)
+        count = len(self.resolved)
+        return points[:count], points[count:]
+
+    @cached_property
+    def _attachment_data(self) -> pin.Data:
+        """Pinocchio data of ``attachment_points`` (the markers' thread; evaluate has its own)."""
+        return self.robot.model.createData()
 
     def _attachment_points(self, frames: Frames) -> tuple[np.ndarray, np.ndarray]:
         points = frames.points(self._attachment_bodies, self._attachment_locals)

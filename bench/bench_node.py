@@ -67,6 +67,7 @@ import multiprocessing
 import os
 from pathlib import Path
 import queue
+import struct
 import sys
 import threading
 import time
@@ -134,19 +135,34 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
     input_latency_ns = array('q')
     callback_ns = array('q')
     callback_cpu_ns = array('q')
-    # per message: the callback also takes the messages queued behind its own
+    # per message: the callback also takes the messages queued behind its own (typed, or CDR
+    # bytes on the fast path), then publishes the burst's monitoring outputs
     process = node._process_joint_state  # noqa: SLF001 -- timing wrapper
+    publish_monitoring = node._publish_monitoring  # noqa: SLF001 -- timing wrapper
+    stamp_struct = struct.Struct('<iI')
 
     def timed_process(message: Any) -> None:
         entered = time.time_ns()
         entered_cpu = time.thread_time_ns()
-        stamp = message.header.stamp
-        input_latency_ns.append(entered - (stamp.sec * 1_000_000_000 + stamp.nanosec))
+        if type(message) is bytes:
+            sec, nanosec = stamp_struct.unpack_from(message, 4)
+        else:
+            sec, nanosec = message.header.stamp.sec, message.header.stamp.nanosec
+        input_latency_ns.append(entered - (sec * 1_000_000_000 + nanosec))
         process(message)
         callback_cpu_ns.append(time.thread_time_ns() - entered_cpu)
         callback_ns.append(time.time_ns() - entered)
 
+    def timed_publish_monitoring() -> None:
+        entered = time.time_ns()
+        entered_cpu = time.thread_time_ns()
+        publish_monitoring()
+        burst_cpu_ns[0] += time.thread_time_ns() - entered_cpu
+        burst_cpu_ns[1] += time.time_ns() - entered
+
+    burst_cpu_ns = [0, 0]
     node._process_joint_state = timed_process  # type: ignore[method-assign]
+    node._publish_monitoring = timed_publish_monitoring  # type: ignore[method-assign]
     model = node.model
     core_evaluate = model.evaluate
     evaluate_cpu_ns = array('q')
@@ -181,9 +197,10 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
             'callback_errors': statistics.total_callback_errors,
             'input_latency_p50_ms': _percentile_ms(input_latency_ns, 50),
             'input_latency_p99_ms': _percentile_ms(input_latency_ns, 99),
-            'callback_mean_us': (sum(callback_ns) / len(callback_ns) / 1e3 if callback_ns
-                                 else math.nan),
-            'callback_cpu_mean_us': (sum(callback_cpu_ns) / len(callback_cpu_ns) / 1e3
+            'callback_mean_us': ((sum(callback_ns) + burst_cpu_ns[1]) / len(callback_ns) / 1e3
+                                 if callback_ns else math.nan),
+            'callback_cpu_mean_us': ((sum(callback_cpu_ns) + burst_cpu_ns[0])
+                                     / len(callback_cpu_ns) / 1e3
                                      if callback_cpu_ns else math.nan),
             'evaluate_cpu_mean_us': (sum(evaluate_cpu_ns) / len(evaluate_cpu_ns) / 1e3
                                      if evaluate_cpu_ns else math.nan),

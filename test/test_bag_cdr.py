@@ -85,11 +85,28 @@ def serialize(message: object, *, little_endian: bool = True) -> bytes:
 
 
 def oracle(data: bytes | memoryview) -> object | None:
-    """Decode one message as rosbags does; None when rosbags rejects it."""
+    """Decode one message as rosbags does; None when rosbags rejects it.
+
+    rosbags accepts at most 3 bytes after the last field; the codec also accepts the bytes
+    rmw_fastrtps's size estimate adds (``serialize_message``): 4 more per float64 sequence from
+    the first empty one on. Such a message is what rosbags reads without those bytes.
+    """
     try:
         return TYPESTORE.deserialize_cdr(data, JOINT_STATE)
-    except SerdeError:
-        return None
+    except SerdeError as err:
+        if 'size mismatch' not in str(err):
+            return None
+    for cut in range(4, 16):  # the shortest cut rosbags reads is the content (+ up to 3)
+        try:
+            message = TYPESTORE.deserialize_cdr(data[:len(data) - cut], JOINT_STATE)
+        except SerdeError:
+            continue
+        content = len(TYPESTORE.serialize_cdr(message, JOINT_STATE,
+                                              little_endian=bool(data[1])))
+        counts = (len(message.position), len(message.velocity), len(message.effort))
+        first_empty = next((k for k, count in enumerate(counts) if count == 0), 3)
+        return message if len(data) - content <= 3 + 4 * (3 - first_empty) else None
+    return None
 
 
 def same_floats(actual: npt.ArrayLike, expected: npt.ArrayLike) -> bool:
@@ -407,13 +424,15 @@ def test_decode_truncated_at_every_length() -> None:
     names = ['j1', 'joint_2', 'é']
     full = serialize(make_message(5, 6, 'frame', names, [1, 2, 3], [], [4, 5, 6]))
     raw = [full[:cut] for cut in range(len(full) + 1)]
-    raw += [full + b'\x00' * extra for extra in range(1, 9)]
+    raw += [full + b'\x00' * extra for extra in range(1, 17)]
     batch = decode_joint_states(raw)
     assert_matches_oracle(batch, raw)
     reasons = {m.reason for m in batch.malformed}
     assert reasons <= {'truncated', 'bad string', 'trailing bytes'}
     assert 'truncated' in reasons and 'trailing bytes' in reasons
-    assert len(batch.malformed) == len(full) + 5  # all cuts; more than 3 trailing bytes
+    # all cuts; more than 3 + 2 * 4 trailing bytes (velocity, the first empty sequence, and
+    # effort after it: rmw_fastrtps's size estimate)
+    assert len(batch.malformed) == len(full) + 16 - 11
 
 
 @pytest.mark.parametrize('seed', range(20))

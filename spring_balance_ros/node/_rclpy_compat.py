@@ -20,11 +20,14 @@ and Ctrl-C guard conditions (``_guard``, ``_sigint_gc``), overrides the executor
 ``_spin_once_impl``, takes messages with ``Subscription.handle.take_message`` and calls the
 callback by its private ``_callback_type``; the node drains the messages queued behind one
 joint_states message with ``take_message`` too. Measured with bench/bench_node.py at 1 kHz:
-0.40-0.41 core where rclpy's ``SingleThreadedExecutor`` needs 0.55-0.59.
+0.40-0.41 core where rclpy's ``SingleThreadedExecutor`` needs 0.55-0.59. On this path the
+node's joint_states subscription is also raw (rclpy's public ``raw=True``): messages are taken
+as CDR bytes and decoded by the package's own cached decoder
+(:mod:`spring_balance_ros.interface.cdr.cached`), not converted into Python JointStates.
 
 Fallback (another rclpy release, a missing internal, or ``SPRING_BALANCE_COMPAT=public``):
 ``make_executor('lean')`` returns rclpy's stock ``SingleThreadedExecutor`` and the node takes one
-message per callback (no drain); the outputs are the same.
+typed message per callback (no drain, no raw take); the outputs are the same.
 """
 
 from __future__ import annotations
@@ -130,11 +133,13 @@ def call(subscription: Subscription, taken: Any) -> None:
         subscription.callback(*taken)
 
 
-def take_queued(subscription: Subscription, msg_type: Any, limit: int) -> Iterator[Any]:
-    """Take up to ``limit`` messages queued on ``subscription`` (messages only)."""
+def take_queued(subscription: Subscription, limit: int) -> Iterator[Any]:
+    """Take up to ``limit`` messages queued on ``subscription`` (messages only; bytes if raw)."""
+    msg_type = subscription.msg_type
+    raw = subscription.raw
     with subscription.handle:
         for _ in range(limit):
-            taken = subscription.handle.take_message(msg_type, False)
+            taken = subscription.handle.take_message(msg_type, raw)
             if taken is None:
                 return
             yield taken[0]

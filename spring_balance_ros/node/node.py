@@ -56,6 +56,7 @@ import threading
 import time
 from typing import Any, Sequence
 
+from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -75,8 +76,10 @@ from spring_balance_ros import resources
 from spring_balance_ros.core import (
     BalanceConfig, BalanceModel, ConfigError, load_config, Payload, SpringBalanceError)
 from spring_balance_ros.interface.cdr import encode_marker_array
+from spring_balance_ros.interface.cdr.cached import CachedJointStateDecoder, Malformed
 from spring_balance_ros.interface.joint_states import Rejection
 from spring_balance_ros.interface.markers import MarkerGeometry, SPRINGS
+from spring_balance_ros.interface.stream_merger import MALFORMED_CDR
 from spring_balance_ros.node import _rclpy_compat as rclpy_compat
 from spring_balance_ros.node import parameters as params
 from spring_balance_ros.node.active_model import (
@@ -250,11 +253,17 @@ class SpringBalanceNode(Node):
                 f'{self._description_subscription.topic_name}')
         self._attachments_publisher.publish(attachments_string(self.config.springs))
 
-        #: Take the queued joint_states in the callback (rclpy internals: only if verified).
+        #: Take the queued joint_states in the callback (rclpy internals: only if verified),
+        #: as CDR bytes decoded with a cached layout (typed messages elsewhere).
         self._drain_joint_states = rclpy_compat.fast_path()
+        self._decoder = CachedJointStateDecoder()
+        #: The evaluations of the current callback's messages, and its due monitoring slots.
+        self._burst: list[tuple[Any, ...]] = []
+        self._slots_due = 0
         self._joint_state_subscription = self.create_subscription(
             JointState, JOINT_STATES_TOPIC, self._on_joint_state, copy.copy(JOINT_STATES_QOS),
-            qos_overriding_options=QoSOverridingOptions.with_default_policies())
+            qos_overriding_options=QoSOverridingOptions.with_default_policies(),
+            raw=self._drain_joint_states)
         #: Served on ``LeanExecutor``'s fast path (other executors ignore it).
         self.hot_subscriptions = (self._joint_state_subscription,)
         self._diagnostics_timer = self.create_timer(
@@ -371,7 +380,7 @@ class SpringBalanceNode(Node):
 
     # -- callbacks --------------------------------------------------------------------------
 
-    def _on_joint_state(self, message: JointState) -> None:
+    def _on_joint_state(self, message: JointState | bytes) -> None:
         """The joint_states callback: this message, then those already queued behind it.
 
         Taking the queued messages here (at most ``JOINT_STATES_DRAIN_LIMIT``, so that timers
@@ -379,33 +388,51 @@ class SpringBalanceNode(Node):
         stall, so the node catches up instead of overflowing the subscription's history. That
         takes rclpy's private ``take_message``: only on
         :mod:`~spring_balance_ros.node._rclpy_compat`'s fast path (else one message a call).
+        On the fast path the subscription is raw: the messages are CDR bytes, decoded by
+        ``CachedJointStateDecoder``; elsewhere they are typed JointStates. The monitoring
+        outputs of the messages taken in one call (a burst) are published at its end
+        (``_publish_monitoring``).
         """
+        self._burst.clear()
+        self._slots_due = 0
         self._process_joint_state(message)
-        if not self._drain_joint_states:
-            return
-        try:
-            for queued in rclpy_compat.take_queued(self._joint_state_subscription, JointState,
-                                                   JOINT_STATES_DRAIN_LIMIT):
-                self._process_joint_state(queued)
-        except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
-            self._callback_failed('joint_states', err)
+        if self._drain_joint_states:
+            try:
+                for queued in rclpy_compat.take_queued(self._joint_state_subscription,
+                                                       JOINT_STATES_DRAIN_LIMIT):
+                    self._process_joint_state(queued)
+            except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
+                self._callback_failed('joint_states', err)
+        self._publish_monitoring()
 
-    def _process_joint_state(self, message: JointState) -> None:
-        """The hot path: merge, evaluate, publish, fold into the statistics."""
+    def _process_joint_state(self, message: JointState | bytes) -> None:
+        """The hot path: decode, merge, evaluate, command, fold into the statistics.
+
+        An evaluation goes into ``_burst``; one whose monitoring slot is due
+        (``monitor_rate_hz``) adds a slot to ``_slots_due``.
+        """
         statistics = self._statistics
         try:
             now = time.monotonic()
             statistics.record_received(now)
-            stamp = message.header.stamp
-            names = message.name
-            self._loss.record(names[0] if names else '',
-                              stamp.sec * 1_000_000_000 + stamp.nanosec)
+            if type(message) is bytes:
+                try:
+                    sec, nanosec, frame_id, names, positions = self._decoder.decode(message)
+                except Malformed as err:
+                    self._drop(Rejection(MALFORMED_CDR, f'{err.reason}: {err.detail}'))
+                    return
+            else:
+                header = message.header
+                stamp = header.stamp
+                sec, nanosec, frame_id = stamp.sec, stamp.nanosec, header.frame_id
+                names, positions = message.name, message.position
+            self._loss.record(names[0] if names else '', sec * 1_000_000_000 + nanosec)
             active = self._active
             if active is None:
                 statistics.record_without_model()
                 return
             merger = active.merger
-            rejection = merger.merge(message.name, message.position)
+            rejection = merger.merge(names, positions)
             if rejection is not None:
                 self._drop(rejection)
                 return
@@ -418,18 +445,13 @@ class SpringBalanceNode(Node):
                 return
             evaluation = active.model.evaluate(merger.positions)
             efficiency = float(evaluation.system_efficiency)
+            if not math.isfinite(sum([sum(getattr(evaluation, field).tolist())
+                                      for _, field in self._torque_outputs]) + efficiency):
+                self._drop(Rejection(NON_FINITE_OUTPUT, 'an output of the evaluation is not '
+                                                        'finite; nothing published'))
+                return
             if now >= self._next_monitor_at:  # every evaluation with monitor_rate_hz 0
-                outputs = [np.asarray(getattr(evaluation, field), dtype=np.float64)
-                           for _, field in self._torque_outputs]
-                if not math.isfinite(sum(float(values.sum()) for values in outputs)
-                                     + efficiency):
-                    self._drop(Rejection(NON_FINITE_OUTPUT, 'an output of the evaluation is '
-                                                            'not finite; nothing published'))
-                    return
-                prefix = active.encoder.prefix(message.header)
-                for (publisher, _), values in zip(self._torque_outputs, outputs):
-                    publisher.publish(prefix + values.tobytes())
-                self._efficiency_publisher.publish(float64_cdr(efficiency))
+                self._slots_due += 1
                 period = self._monitor_period_s
                 if period:
                     # the next slot, on the grid of periods: the rate holds on average when
@@ -438,15 +460,7 @@ class SpringBalanceNode(Node):
                     self._next_monitor_at += period
                     if self._next_monitor_at <= now - max(period, MONITOR_CATCH_UP_S):
                         self._next_monitor_at = now + period
-            elif not math.isfinite(float(evaluation.residual_torque.sum())
-                                   + float(evaluation.counter_torque.sum())
-                                   + float(evaluation.joint_efficiency.sum()) + efficiency):
-                self._drop(Rejection(NON_FINITE_OUTPUT, 'an output of the evaluation is not '
-                                                        'finite; nothing published'))
-                return
-            self._latest_evaluation = evaluation
-            self._latest_stamp = message.header.stamp
-            self._latest_model = active.model
+            self._burst.append((evaluation, efficiency, sec, nanosec, frame_id, active))
             if active.effort_command is not None:  # set only with effort_command.enabled
                 self._effort_publisher.publish(
                     active.effort_command.fill(evaluation.residual_torque))
@@ -457,6 +471,36 @@ class SpringBalanceNode(Node):
                                          efficiency)
         except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
             self._callback_failed('joint_states', err)
+
+    def _publish_monitoring(self) -> None:
+        """Publish the torques and efficiencies of a burst's due slots, newest evaluations first.
+
+        With ``_slots_due`` slots due among the burst's evaluations, the newest that many are
+        published (in order): with ``monitor_rate_hz`` 0 every one; when decimated, the slot
+        is filled by the newest evaluation of the burst, not by its oldest, most delayed one,
+        and a burst that catches up on missed slots (``MONITOR_CATCH_UP_S``) fills as many as
+        before. The newest evaluation is kept for ``~/springs``.
+        """
+        burst = self._burst
+        if not burst:
+            return
+        try:
+            due = self._slots_due
+            for evaluation, efficiency, sec, nanosec, frame_id, active in (
+                    burst[-due:] if due else ()):
+                prefix = active.encoder.prefix_at(sec, nanosec, frame_id)
+                for publisher, field in self._torque_outputs:
+                    publisher.publish(prefix + np.asarray(getattr(evaluation, field),
+                                                          dtype=np.float64).tobytes())
+                self._efficiency_publisher.publish(float64_cdr(efficiency))
+            evaluation, _, sec, nanosec, _, active = burst[-1]
+            self._latest_evaluation = evaluation
+            self._latest_stamp = Time(sec=sec, nanosec=nanosec)
+            self._latest_model = active.model
+        except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
+            self._callback_failed('joint_states', err)
+        finally:
+            burst.clear()
 
     def _drop(self, rejection: Rejection) -> None:
         self._statistics.record_dropped(rejection.reason)

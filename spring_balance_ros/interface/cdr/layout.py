@@ -38,14 +38,43 @@ import numpy.typing as npt
 
 from spring_balance_ros.interface.cdr.messages import JointStateLayout
 
-__all__ = ['CDR_BIG_ENDIAN', 'CDR_LITTLE_ENDIAN', 'MAX_TRAILING', 'Skeleton', 'align', 'skeleton']
+__all__ = ['CDR_BIG_ENDIAN', 'CDR_LITTLE_ENDIAN', 'ESTIMATE_SLACK', 'MAX_TRAILING', 'Skeleton',
+           'align', 'max_trailing', 'skeleton']
 
 #: CDR encapsulation header of little-endian plain CDR (what rmw_fastrtps_cpp publishes).
 CDR_LITTLE_ENDIAN: Final = b'\x00\x01\x00\x00'
 #: rosbags accepts (and so do we) up to this many bytes after the last field.
 MAX_TRAILING: Final = 3
+#: Bytes rmw_fastrtps's size estimate may add per float64 sequence (see :func:`max_trailing`).
+ESTIMATE_SLACK: Final = 4
 #: CDR encapsulation header of big-endian plain CDR.
 CDR_BIG_ENDIAN: Final = b'\x00\x00\x00\x00'
+
+
+def max_trailing(n_position: int, n_velocity: int, n_effort: int) -> int:
+    """The most bytes a JointState of these counts may carry after its last field.
+
+    ``rclpy.serialization.serialize_message`` (rmw_fastrtps_cpp, Fast-CDR) sizes its buffer
+    with Fast-CDR's estimate and returns the whole buffer. The estimate aligns every float64
+    sequence to 8 after its count even when the sequence is empty, where the bytes written do
+    not: an empty sequence adds 0 or 4 bytes of padding to the estimate, and each later
+    sequence's alignment can add 4 more (the two offsets then differ by 4 modulo 8; once both
+    are aligned they differ by a multiple of 8 and stay so). With every sequence non-empty the
+    estimate is exact. So the bytes after the last field are at most
+
+        MAX_TRAILING + ESTIMATE_SLACK * (sequences from the first empty one on)
+
+    (3 with none empty; 7, 11 or 15 with the effort, the velocity or the position sequence the
+    first empty one). Measured with rclpy 7.1 on 3000 random JointStates of 0-12 names: at most
+    4, 8 and 12 bytes, 0 with none empty. The bytes are the buffer's leftover
+    memory, so nothing about their values can be checked. Messages received over DDS from a
+    typed publisher carry none; a bag written from Python with ``serialize_message``, and
+    anything replaying it, does.
+    """
+    for index, count in enumerate((n_position, n_velocity, n_effort)):
+        if count == 0:
+            return MAX_TRAILING + ESTIMATE_SLACK * (3 - index)
+    return MAX_TRAILING
 
 
 def align(pos: int, alignment: int) -> int:

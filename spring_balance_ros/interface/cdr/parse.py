@@ -27,7 +27,7 @@ import struct
 import numpy as np
 import numpy.typing as npt
 
-from spring_balance_ros.interface.cdr.layout import align, MAX_TRAILING, skeleton
+from spring_balance_ros.interface.cdr.layout import align, max_trailing, skeleton
 from spring_balance_ros.interface.cdr.messages import JointStateLayout
 
 __all__ = ['Malformed', 'Parsed', 'parse', 'structural_offsets']
@@ -111,7 +111,7 @@ def parse(data: bytes) -> Parsed:
         counts.append(count)
         offsets.append(pos)
         pos += 8 * count
-    if size - pos > MAX_TRAILING:
+    if size - pos > max_trailing(counts[0], counts[1], counts[2]):
         raise Malformed('trailing bytes', f'{size - pos} bytes after the last field')
     return Parsed(
         layout=JointStateLayout(frame_id, names, counts[0], counts[1], counts[2]),

@@ -143,6 +143,7 @@ def test_worker_processes_fallback(monkeypatch):
 def node_stream(count: int) -> tuple[str, bool, list[tuple[Any, ...]]]:
     """Run the node on ``make_executor('lean')``; send a stream; return what it published."""
     from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
@@ -159,9 +160,18 @@ def node_stream(count: int) -> tuple[str, bool, list[tuple[Any, ...]]]:
         assert graph.spin_until(lambda: publisher.get_subscription_count() > 0)
         generator = np.random.default_rng(11)
         for index in range(count):
-            publisher.publish(joint_state_message(('joint1', 'joint2', 'joint3'),
-                                                  generator.uniform(-1.5, 1.5, 3),
-                                                  stamp_ns=index + 1))
+            names = ('joint1', 'joint2', 'joint3')
+            if index % 11 == 3:
+                names = ('joint3', 'gripper', 'joint1', 'joint2')  # another layout, a while
+            message = joint_state_message(names, generator.uniform(-1.5, 1.5, len(names)),
+                                          stamp_ns=index + 1)
+            if index % 7 == 2:
+                message.header.frame_id = 'base'
+                message.velocity = [0.25] * len(names)
+            if index % 5 == 1:  # rclpy's own bytes, with its size estimate's extra bytes
+                publisher.publish(serialize_message(message))
+            else:
+                publisher.publish(message)
             if index % 5 == 4:  # bursts of 5: queued for the drain (the outputs keep 10)
                 # and taken before the next burst (the joint_states history keeps 100)
                 assert graph.spin_until(lambda: node.messages_received > index, timeout_s=5.0)
@@ -169,8 +179,9 @@ def node_stream(count: int) -> tuple[str, bool, list[tuple[Any, ...]]]:
                                 and len(efficiency.messages) == count, timeout_s=10.0), (
             type(graph.executor).__name__, node.messages_received,
             [len(echo.messages) for echo in echoes], len(efficiency.messages))
-        published = [tuple((message.header.stamp.nanosec, tuple(message.effort))
-                           for message in echo.messages) for echo in echoes]
+        published = [tuple((message.header.stamp.nanosec, message.header.frame_id,
+                            tuple(message.effort)) for message in echo.messages)
+                     for echo in echoes]
         published.append(tuple(message.data for message in efficiency.messages))
         return type(graph.executor).__name__, node._drain_joint_states, published
 
@@ -186,4 +197,5 @@ def test_public_rclpy_executor_and_node_publish_the_same(monkeypatch):
     assert fast[:2] == ('LeanExecutor', True)
     assert public[:2] == ('SingleThreadedExecutor', False)
     assert public[2] == fast[2]
-    assert [stamp for stamp, _ in fast[2][0]] == list(range(1, 301))
+    assert [stamp for stamp, _, _ in fast[2][0]] == list(range(1, 301))
+    assert {frame_id for _, frame_id, _ in fast[2][0]} == {'', 'base'}

@@ -16,12 +16,14 @@
 
 The rules (which messages are dropped whole, and why) are
 :mod:`spring_balance_ros.interface.joint_states`. The layout of a message (which column holds
-which model joint) is cached per name tuple, so the steady state costs one dictionary look-up,
-one fancy index and one finiteness check. Pure Python and numpy (no rclpy).
+which model joint) is cached per name tuple, so the steady state costs one dictionary look-up
+(none while the names are the very tuple of the previous message, as the node's cached decoder
+gives them), one fancy index and one finiteness check. Pure Python and numpy (no rclpy).
 """
 
 from __future__ import annotations
 
+import math
 from typing import Mapping, Sequence, Union
 
 import numpy as np
@@ -68,6 +70,8 @@ class JointStateMerger:
         self._known = np.zeros(len(self.joint_names), dtype=bool)
         self._complete = False
         self._layouts: dict[tuple[str, ...], _CachedLayout] = {}
+        self._last_names: tuple[str, ...] | None = None
+        self._last_layout: _CachedLayout | None = None
         self.reset()
 
     # -- state ------------------------------------------------------------------------------
@@ -124,17 +128,24 @@ class JointStateMerger:
         rejection = check_counts(len(names), len(positions), max_entries=self.max_entries)
         if rejection is not None:
             return rejection
-        key = names if isinstance(names, tuple) else tuple(names)
-        layout = self._layouts.get(key)
-        if layout is None:
-            layout = name_layout(key, self._model_index, self.joint_names)
-            if len(self._layouts) >= self.layout_cache_size:
-                self._layouts.clear()
-            self._layouts[key] = layout
+        if names is self._last_names:  # the same tuple as the last message's (raw decoding)
+            layout = self._last_layout
+        else:
+            key = names if isinstance(names, tuple) else tuple(names)
+            layout = self._layouts.get(key)
+            if layout is None:
+                layout = name_layout(key, self._model_index, self.joint_names)
+                if len(self._layouts) >= self.layout_cache_size:
+                    self._layouts.clear()
+                self._layouts[key] = layout
+            if type(names) is tuple:  # immutable: its layout cannot change
+                self._last_names, self._last_layout = names, layout
         if isinstance(layout, Rejection):
             return layout
         values = np.asarray(positions, dtype=np.float64)[layout.message_columns]
-        if not np.isfinite(values).all():
+        # a finite sum means finite values (NaN and Inf propagate): cheaper than np.isfinite
+        # for a few values; a sum that overflows falls back to the exact test
+        if not math.isfinite(sum(values.tolist())) and not np.isfinite(values).all():
             return non_finite_rejection(self.joint_names, layout.model_indices, values)
         if layout.complete:
             self._positions[:] = values

@@ -50,7 +50,8 @@ newest evaluation; ``~/effort_command`` still for every message). ``mon`` is the
 stamp-to-callback latency of every input.
 Columns: ``share`` evaluated / sent, ``<2ms`` share of outputs within 2 ms of their input stamp,
 ``cores`` node CPU, ``spin`` the part of it on the executor's thread, ``cb us`` and ``cb cpu``
-mean wall and CPU time (us) of the node's joint_states callback, ``core`` the CPU time of the
+mean wall and CPU time (us) per message of the node's joint_states callback (a drained burst's
+monitoring publication shared among its messages), ``core`` the CPU time of the
 core's ``BalanceModel.evaluate`` in it, ``pub`` and ``recv`` the publisher's and this receiver's
 CPU, ``load`` the machine's 1-minute load average at the end of the case (other work on the
 machine inflates everything). A scheduling probe runs first: on a shared VM, stalls of the whole

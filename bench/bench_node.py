@@ -150,16 +150,25 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
         else:
             sec, nanosec = message.header.stamp.sec, message.header.stamp.nanosec
         input_latency_ns.append(entered - (sec * 1_000_000_000 + nanosec))
-        process(message)
+        processing[0] = True
+        try:
+            process(message)
+        finally:
+            processing[0] = False
         callback_cpu_ns.append(time.thread_time_ns() - entered_cpu)
         callback_ns.append(time.time_ns() - entered)
 
     def timed_publish_monitoring() -> None:
+        if processing[0]:  # published with its message (monitor_rate_hz 0): timed there
+            publish_monitoring()
+            return
         entered = time.time_ns()
         entered_cpu = time.thread_time_ns()
         publish_monitoring()
         burst_cpu_ns[0] += time.thread_time_ns() - entered_cpu
         burst_cpu_ns[1] += time.time_ns() - entered
+
+    processing = [False]
 
     burst_cpu_ns = [0, 0]
     node._process_joint_state = timed_process  # type: ignore[method-assign]

@@ -32,7 +32,7 @@ typed message per callback (no drain, no raw take); the outputs are the same.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack
 from typing import Any, Final
 
@@ -43,7 +43,7 @@ from rclpy.subscription import Subscription
 from spring_balance_ros._compat import forced_public, version_verified
 
 __all__ = ['call', 'fast_path', 'guards', 'is_shutdown', 'new_wait_set', 'pointer',
-           'take_message', 'take_queued', 'VERIFIED', 'wait']
+           'raw_publish', 'take_message', 'take_queued', 'VERIFIED', 'wait']
 
 #: The rclpy release series the fast path was verified against (Jazzy's).
 VERIFIED: Final = ('7.1',)
@@ -141,6 +141,21 @@ def call(subscription: Subscription, taken: Any) -> None:
         subscription.callback(taken[0])
     else:
         subscription.callback(*taken)
+
+
+def raw_publish(publisher: Any) -> Callable[[bytes], None]:
+    """A function that publishes serialised bytes on ``publisher``.
+
+    Fast path: the rclpy handle's own ``publish_raw``, which ``Publisher.publish`` calls after
+    its type checks and its handle guard (about 2 us a message, six messages per joint state
+    at full monitoring rate); the node publishes only from its executor thread, which is also
+    the one that destroys it. Otherwise ``Publisher.publish``.
+    """
+    if fast_path():
+        handle = publisher.handle
+        if hasattr(handle, 'publish_raw'):
+            return handle.publish_raw
+    return publisher.publish
 
 
 def take_queued(subscription: Subscription, limit: int) -> Iterator[Any]:

@@ -56,7 +56,6 @@ import threading
 import time
 from typing import Any, Sequence
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from rcl_interfaces.msg import SetParametersResult
@@ -217,6 +216,11 @@ class SpringBalanceNode(Node):
                                      for field in TORQUE_FIELDS)
         self._efficiency_publisher = self._output_publisher(
             Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}')
+        #: ``(publish serialised bytes, evaluation field)`` per torque topic, and the
+        #: efficiency's: the hot path's sends (rclpy_compat.raw_publish)
+        self._torque_sends = tuple((rclpy_compat.raw_publish(publisher), field)
+                                   for publisher, field in self._torque_outputs)
+        self._efficiency_send = rclpy_compat.raw_publish(self._efficiency_publisher)
         self._effort_publisher = (
             self._output_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC)
             if self._settings.effort_command_enabled else None)
@@ -226,7 +230,7 @@ class SpringBalanceNode(Node):
         #: Decimated monitoring (monitor_rate_hz): the next monotonic time a torque is published.
         self._monitor_period_s = self._monitor_period(self._settings)
         self._next_monitor_at = 0.0
-        #: The latest evaluation (and its stamp and model), for ~/springs.
+        #: The latest evaluation (and its stamp, (sec, nanosec), and model), for ~/springs.
         self._latest_evaluation = None
         self._latest_stamp = None
         self._latest_model: BalanceModel | None = None
@@ -473,6 +477,9 @@ class SpringBalanceNode(Node):
                     self._command_live_since = now
             statistics.record_evaluation(evaluation.residual_torque, evaluation.counter_torque,
                                          efficiency)
+            if not self._monitor_period_s:
+                # every evaluation is published: at once, not behind the rest of its burst
+                self._publish_monitoring()
         except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
             self._callback_failed('joint_states', err)
 
@@ -483,7 +490,8 @@ class SpringBalanceNode(Node):
         published (in order): with ``monitor_rate_hz`` 0 every one; when decimated, the slot
         is filled by the newest evaluation of the burst, not by its oldest, most delayed one,
         and a burst that catches up on missed slots (``MONITOR_CATCH_UP_S``) fills as many as
-        before. The newest evaluation is kept for ``~/springs``.
+        before. With ``monitor_rate_hz`` 0 each evaluation is published as soon as it is made
+        (a burst of one). The newest evaluation is kept for ``~/springs``.
         """
         burst = self._burst
         if not burst:
@@ -493,18 +501,18 @@ class SpringBalanceNode(Node):
             for evaluation, efficiency, sec, nanosec, frame_id, active in (
                     burst[-due:] if due else ()):
                 prefix = active.encoder.prefix_at(sec, nanosec, frame_id)
-                for publisher, field in self._torque_outputs:
-                    publisher.publish(prefix + np.asarray(getattr(evaluation, field),
-                                                          dtype=np.float64).tobytes())
-                self._efficiency_publisher.publish(float64_cdr(efficiency))
+                for send, field in self._torque_sends:  # float64 arrays of the core
+                    send(prefix + getattr(evaluation, field).tobytes())
+                self._efficiency_send(float64_cdr(efficiency))
             evaluation, _, sec, nanosec, _, active = burst[-1]
             self._latest_evaluation = evaluation
-            self._latest_stamp = Time(sec=sec, nanosec=nanosec)
+            self._latest_stamp = (sec, nanosec)
             self._latest_model = active.model
         except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
             self._callback_failed('joint_states', err)
         finally:
             burst.clear()
+            self._slots_due = 0
 
     def _drop(self, rejection: Rejection) -> None:
         self._statistics.record_dropped(rejection.reason)
@@ -591,10 +599,10 @@ class SpringBalanceNode(Node):
                 or self._latest_model is not geometry.model):
             return False
         markers = geometry.markers(evaluation.positions, evaluation.spring_tension)
-        stamp = self._latest_stamp
+        sec, nanosec = self._latest_stamp
         # the serialised message (about 20 us against 2 ms for rclpy message objects), so the
         # joint_states waiting behind this timer on the executor wait little
-        self._springs_publisher.publish(encode_marker_array(markers, stamp.sec, stamp.nanosec))
+        self._springs_publisher.publish(encode_marker_array(markers, sec, nanosec))
         self.springs_published += 1
         return True
 

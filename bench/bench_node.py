@@ -21,8 +21,11 @@ Three processes on one ROS domain (LOCALHOST discovery only):
   time (``os.times``) over the measurement window and its message counters;
 - a publisher sweeping the default arm through its workspace at the given rate, stamping each
   message with the wall clock when it is published;
-- this process, receiving ``~/residual_torque`` as any subscriber would and measuring the
-  latency from the input stamp to the receipt of the output.
+- this process, receiving ``~/residual_torque`` and measuring the latency from the input stamp
+  to the receipt of the output. It takes the messages serialised (reading the stamp only) on
+  the lean executor, as cheap a subscriber as rclpy allows (as a C++ controller would be):
+  with rclpy's ``SingleThreadedExecutor`` and typed messages it needed 0.4 core at 1 kHz,
+  CPU taken from the node on this 2-core machine, which inflated the latencies it measured.
 
 Usage::
 
@@ -306,8 +309,9 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
     import numpy as np
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
+
+    from spring_balance_ros.node.executors import make_executor
 
     processes = multiprocessing.get_context('spawn')
     node_ready, start, stop = processes.Event(), processes.Event(), processes.Event()
@@ -326,15 +330,22 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
     latencies_ns = array('q')
     stamps: set[int] = set()
 
-    def on_residual(message: JointState) -> None:
+    stamp_struct = struct.Struct('<iI')
+
+    def on_residual(message: bytes) -> None:  # serialised: only the stamp is read
         received_ns = time.time_ns()
-        stamp_ns = message.header.stamp.sec * 1_000_000_000 + message.header.stamp.nanosec
+        sec, nanosec = stamp_struct.unpack_from(message, 4)
+        stamp_ns = sec * 1_000_000_000 + nanosec
         latencies_ns.append(received_ns - stamp_ns)
         stamps.add(stamp_ns)
 
+    # raw, on the lean executor: a receiver as cheap as the node's own input path, so that at
+    # the full output rate it does not take the CPU the node's latency is measured on
     subscription = receiver.create_subscription(
-        JointState, '/spring_balance/residual_torque', on_residual, _qos('reliable', 1000))
-    executor = SingleThreadedExecutor(context=context)
+        JointState, '/spring_balance/residual_torque', on_residual, _qos('reliable', 1000),
+        raw=True)
+    receiver.hot_subscriptions = (subscription,)
+    executor = make_executor('lean', context=context)
     executor.add_node(receiver)
     try:
         node_process.start()

@@ -435,8 +435,12 @@ class BalanceModel:
             products[plan.cubic_start:] *= forms.take(plan.third)
         linear = plan.linear @ products
         length = np.sqrt(linear[plan.squared_length])
-        tension, energy = self._tension_and_energy(length[:, None])
-        tension, energy = tension[:, 0], energy[:, 0]
+        if self._other_springs.size:
+            tension, energy = self._tension_and_energy(length[:, None])
+            tension, energy = tension[:, 0], energy[:, 0]
+        else:  # all zero free length: T = k l, E = T l / 2
+            tension = self._zfl_stiffness[:, 0] * length
+            energy = 0.5 * tension * length
         spring_torque = linear[plan.zfl_torque]
         if self._other_springs.size:
             others = self._other_springs

@@ -81,6 +81,7 @@ def test_the_fingers_are_held_and_foreign_joints_ignored(
     report = outputs.report(node)
     assert report['held joints'] == 'panda_finger_joint1 = 0'
     assert report['missing joints'] == 'none'
+    assert report['split ground'] == 'panda_link0, panda_link1'  # joint 1 turns about the vertical
     # a message that names the finger uses its value (and it is merged from then on)
     arm, message = send_arm(outputs, rng, finger=0.03)
     assert_equal_to_core(outputs, panda_model, np.append(arm, 0.03), message)

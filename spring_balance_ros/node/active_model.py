@@ -168,6 +168,7 @@ def build_active_model(model: BalanceModel, source: str, *, settings: NodeSettin
         springs=model.spring_names,
         split_excluded=dict(model.split_excluded),
         held_joints=held,
+        split_ground=model.split_ground_links,
     )
     return ActiveModel(model, source, merger, JointStateEffortEncoder(model.joint_names),
                        effort_command, thresholds, summary, tuple(warnings))

@@ -349,6 +349,8 @@ class ModelSummary:
         The outcome of the latest ``~/retune`` (or automatic re-tune), ``'none'`` before one.
     held_joints
         Joints held at a fixed value where joint states omit them, with the value.
+    split_ground
+        The links the counter-torque split counts as ground (the base link first).
     """
 
     joint_names: tuple[str, ...]
@@ -361,6 +363,7 @@ class ModelSummary:
     evaluate_every: int = 1
     last_retune: str = 'none'
     held_joints: Mapping[str, float] = field(default_factory=dict)
+    split_ground: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -554,6 +557,7 @@ def _key_values(window: StatisticsWindow, model: ModelSummary | None,
         values.append(('payload', model.payload))
         values.append(('springs in use', ', '.join(model.springs) or 'none'))
         values.append(('last re-tune', model.last_retune))
+        values.append(('split ground', ', '.join(model.split_ground) or 'none'))
         if model.split_excluded:
             values.append(('springs left out of the split', '; '.join(
                 f'{name}: {reason}' for name, reason in model.split_excluded.items())))

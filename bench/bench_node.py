@@ -190,8 +190,11 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
 
     spin_clock = time.pthread_getcpuclockid(threading.get_ident())  # the executor's thread
 
+    polls_before = [0]
+
     def watch() -> None:
         start.wait()
+        polls_before[0] = getattr(executor, 'polls', 0)
         before = os.times()
         spin_before = time.clock_gettime(spin_clock)
         began = time.monotonic()
@@ -208,6 +211,7 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
             'evaluated': statistics.total_evaluated,
             'dropped': sum(statistics.total_dropped_by_reason.values()),
             'callback_errors': statistics.total_callback_errors,
+            'executor_polls': getattr(executor, 'polls', 0) - polls_before[0],
             'input_latency_p50_ms': _percentile_ms(input_latency_ns, 50),
             'input_latency_p99_ms': _percentile_ms(input_latency_ns, 99),
             'callback_mean_us': ((sum(callback_ns) + burst_cpu_ns[1]) / len(callback_ns) / 1e3
@@ -409,6 +413,7 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
         'node_evaluated': node_result['evaluated'],
         'node_dropped': node_result['dropped'],
         'callback_errors': node_result['callback_errors'],
+        'executor_polls_per_s': node_result['executor_polls'] / node_result['wall_s'],
         'evaluated_share': node_result['evaluated'] / sent if sent else math.nan,
         'outputs_received': len(stamps),
         'latency_p50_ms': float(np.percentile(latency_ms, 50)) if latency_ms.size else math.nan,

@@ -112,13 +112,19 @@ def test_malformed_bytes_are_dropped_counted_and_the_next_is_correct(graph: Loca
     good = serialize_message(shaped(10, JOINTS, [0.1, 0.2, 0.3], 'p'))
     publish_raw(outputs, good, expect_output=True)
     bad = [good[:-20],  # truncated inside the positions
-           b'\x07\x07' + good[2:],  # not plain CDR
-           good + bytes(16)]  # more bytes after the last field than rmw ever adds
+           b'\x07\x07' + good[2:]]  # not plain CDR
     for data in bad:
         publish_raw(outputs, data, expect_output=False)
     report = outputs.report(node)
-    assert report['dropped: malformed_cdr'] == '3'
+    assert report['dropped: malformed_cdr'] == '2'
     assert report['callback errors'] == '0'
+    # more bytes after the last field than rmw ever adds: rclpy's typed take (the public path)
+    # reads the fields and ignores them, so the raw path evaluates it the same
+    spare = shaped(12, JOINTS, [0.4, -0.3, 0.8], 'pve')
+    publish_raw(outputs, serialize_message(spare) + bytes(16), expect_output=True)
+    np.testing.assert_allclose(outputs.torques['residual_torque'].last.effort,
+                               node.model.evaluate([0.4, -0.3, 0.8]).residual_torque, atol=1e-9)
+    assert outputs.report(node)['dropped: malformed_cdr'] == '2'
     message = shaped(11, JOINTS, [-0.2, 0.7, 1.1], 'p')
     publish_raw(outputs, serialize_message(message), expect_output=True)
     residual = outputs.torques['residual_torque'].last

@@ -140,3 +140,26 @@ def test_a_spring_between_two_ground_links_is_counter_torque(tmp_path):
     assert value.balancing_torque[0] == 0.0
     assert value.counter_torque[0] == pytest.approx(abs(value.spring_torque[0]), rel=1e-12)
     assert value.joint_efficiency[0] == pytest.approx(0.5)
+
+
+def test_the_sweeps_normalise_an_attachment_on_a_ground_link_by_the_reference_length(tmp_path):
+    """A planar attachment distance on the turntable is a / 1 m, as on the base (the split's r).
+
+    Counted as moving (``split_ground: base``), the turntable's r is its joint-to-joint length.
+    """
+    from spring_balance_ros.design.parameters import parse_parameters
+    from spring_balance_ros.design.problem import DesignProblem
+    from spring_balance_ros.design.sweeps import attachment_length
+
+    arm_config(tmp_path, turntable=True)  # writes turntable.urdf
+    for rule, expected in (('auto', 1.0), ('base', 0.3)):
+        raw = {'robot': {'urdf': 'turntable.urdf', 'gravity': [0.0, 0.0, -9.81],
+                         'split_ground': rule},
+               'springs': [{'name': 's', 'stiffness': 900.0,
+                            'proximal': {'link': 'turntable', 'a': 0.1, 'alpha_deg': 90.0},
+                            'distal': {'link': 'upper', 'b': 0.2, 'beta_deg': 0.0}}]}
+        config = parse_config(raw, source=str(tmp_path / f'{rule}.yaml'), base_dir=tmp_path)
+        problem = DesignProblem.from_source(config)
+        (parameter,) = parse_parameters('s.a', problem.springs)
+        assert attachment_length(problem, parameter) == pytest.approx(expected)
+        assert problem.model(problem.springs).link_length_by_body[1] == pytest.approx(expected)

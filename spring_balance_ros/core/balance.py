@@ -355,7 +355,11 @@ class BalanceModel:
         return float(magnitude.sum()), float((magnitude / plan.pair_normaliser).sum())
 
     def _peak_counter_torque(self) -> np.ndarray:
-        """Z_u = sum over moving-moving pairs spanning u of k abs(w_t) abs(w_t') (constant)."""
+        """Z_u = sum over the counter-torque pairs spanning u of k abs(w_t) abs(w_t') (constant).
+
+        The counter-torque pairs are the moving-moving ones and those of two ground segments
+        (``split``).
+        """
         plan = self.plan
         if plan.pair_count == 0:
             return np.zeros(len(self.joint_names))

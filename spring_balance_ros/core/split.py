@@ -165,6 +165,8 @@ def split_ground_bodies(robot: Robot, rule: str = 'auto') -> frozenset[int]:
         return frozenset(ground)
     tree = robot.tree
     down = np.asarray(robot.gravity, dtype=float)
+    if not np.linalg.norm(down) > 0.0:  # no gravity (a Robot built so directly): no vertical
+        return frozenset(ground)
     down = down / np.linalg.norm(down)
     axes = tree.neutral_axes
     for body in range(1, tree.body_count):  # parents come before their children

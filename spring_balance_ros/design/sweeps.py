@@ -45,6 +45,7 @@ from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.core.robot import Payload
 from spring_balance_ros.core.sampling import DEFAULT_MAX_CONFIGURATIONS
+from spring_balance_ros.core.split import REFERENCE_LENGTH, split_ground_bodies
 from spring_balance_ros.design.optimise import (
     CandidateEvaluator, default_dependents, DEFAULT_INDEX_STEP_DEG, design_space, Objective,
     spanned_joints)
@@ -137,15 +138,18 @@ def sweep_values(low: float, high: float, points: int) -> np.ndarray:
 def attachment_length(problem: DesignProblem, parameter: Parameter) -> float | None:
     """The length r that makes an attachment distance a ratio (Juang et al. 2022: A = a / r).
 
-    ``r`` of the link the attachment is on (the ground: the 1 m reference length of the
-    pseudo-stiffnesses); None for fields that are not planar attachment distances.
+    ``r`` of the link the attachment is on (a ground link of the split: the 1 m reference
+    length of the pseudo-stiffnesses); None for fields that are not planar attachment
+    distances.
     """
     if parameter.field not in ('a', 'b'):
         return None
     spring = next(item for item in problem.springs if item.name == parameter.spring)
     side = PLANAR_FIELDS[parameter.field][0]
     body, _ = problem.robot.link_body(getattr(spring, side).link)
-    return 1.0 if body == 0 else link_length(problem.robot, problem.options, body)
+    ground = split_ground_bodies(problem.robot, problem.options.split_ground)
+    return REFERENCE_LENGTH if body in ground else link_length(problem.robot, problem.options,
+                                                               body)
 
 
 @dataclass(frozen=True, eq=False)

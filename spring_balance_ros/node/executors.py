@@ -146,6 +146,9 @@ class LeanExecutor(SingleThreadedExecutor):
         self._last_hot = -math.inf
         #: Messages taken on the fast path so far (each callback may take more itself).
         self.hot_messages = 0
+        #: Polls of the other entities so far (each rebuilds rclpy's wait set).
+        self.polls = 0
+        self._woken_by_poll = False
         #: Whether this rclpy has what the fast path uses (else: SingleThreadedExecutor).
         self.fast_path_available = compat.fast_path(self)
 
@@ -186,27 +189,38 @@ class LeanExecutor(SingleThreadedExecutor):
             super()._spin_once_impl(timeout_sec, wait_condition)
             self._refresh_hot()
             self._last_hot = time.monotonic()  # look at the hot subscriptions first next time
+            self._woken_by_poll = True
             return
         if now >= self._next_poll:
-            self._poll(wait_condition)
+            more = self._poll(wait_condition)
             self._refresh_hot()
-            self._next_poll = time.monotonic() + self.poll_period_s
+            # a poll that may have left work polls again at once
+            self._next_poll = 0.0 if more else time.monotonic() + self.poll_period_s
+            self._woken_by_poll = True
             return
         wait_s = self._next_poll - now
         if timeout is not None and 0.0 <= timeout < wait_s:
             wait_s = timeout
         self._spin_hot(int(wait_s * 1e9))
 
-    def _poll(self, wait_condition: Callable[[], bool]) -> None:
-        """Run the ready non-hot work (at most ``LEAN_POLL_BURST`` callbacks) without waiting."""
+    def _poll(self, wait_condition: Callable[[], bool]) -> bool:
+        """Run the ready non-hot work (at most ``LEAN_POLL_BURST`` callbacks) without waiting.
+
+        Returns whether more may be ready: the burst ran out, or a callback other than a hot
+        subscription's ran (its outputs may be another's inputs, as in an in-process graph).
+        """
+        self.polls += 1
+        ran_other = False
         for _ in range(LEAN_POLL_BURST):
             try:
-                handler, _, _ = self.wait_for_ready_callbacks(0, None, wait_condition)
+                handler, entity, _ = self.wait_for_ready_callbacks(0, None, wait_condition)
             except (ShutdownException, TimeoutException, ConditionReachedException):
-                return
+                return ran_other
+            ran_other = ran_other or entity not in self._hot
             handler()
             if handler.exception() is not None:
                 raise handler.exception()
+        return True
 
     def _spin_hot(self, timeout_ns: int) -> None:
         """Wait up to ``timeout_ns`` on the hot subscriptions; run their callbacks."""
@@ -220,8 +234,13 @@ class LeanExecutor(SingleThreadedExecutor):
             return
         if not self._context.ok():
             raise ExternalShutdownException()
-        if woken:
+        if woken and not self._woken_by_poll:
             self._next_poll = 0.0  # new tasks, a done future, nodes changed: poll now
+        # rclpy's handlers trigger the wake guard as they finish, after the poll's last wait:
+        # the first wake after a poll is the poll's own (polling again for it, each time a
+        # joint_states message was ready, made 85 polls a second at 2 kHz instead of 20). A
+        # real wake in that moment waits for the next poll, at most ``poll_period_s``.
+        self._woken_by_poll = False
         for subscription, pointer in zip(self._hot, self._hot_pointers):
             if pointer in subscriptions_ready:
                 self._last_hot = time.monotonic()

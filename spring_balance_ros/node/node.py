@@ -66,6 +66,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.qos_overriding_options import QoSOverridingOptions
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 from std_srvs.srv import Trigger
@@ -76,6 +77,7 @@ from spring_balance_ros.core import (
     BalanceConfig, BalanceModel, ConfigError, load_config, Payload, SpringBalanceError)
 from spring_balance_ros.interface.cdr import encode_marker_array
 from spring_balance_ros.interface.cdr.cached import CachedJointStateDecoder, Malformed
+from spring_balance_ros.interface.cdr.parse import TRAILING_BYTES
 from spring_balance_ros.interface.joint_states import Rejection
 from spring_balance_ros.interface.markers import MarkerGeometry, SPRINGS
 from spring_balance_ros.interface.stream_merger import MALFORMED_CDR
@@ -144,6 +146,18 @@ def default_config_path() -> Path:
     except FileNotFoundError as err:
         raise ConfigError(f'config_file is not set and the package default config was not '
                           f'found: {err}') from None
+
+
+def _deserialized_joint_state(raw: bytes) -> JointState | None:
+    """``raw`` as rclpy's typed take reads it, or None where rclpy cannot read it either.
+
+    Only for messages whose fields our parser read (their lengths are sane): rclpy ignores the
+    bytes after the last field, which our rules limit (``interface.cdr.layout.max_trailing``).
+    """
+    try:
+        return deserialize_message(raw, JointState)
+    except Exception:  # noqa: BLE001 -- rclpy raises several kinds for bytes it cannot read
+        return None
 
 
 class SpringBalanceNode(Node):
@@ -393,8 +407,9 @@ class SpringBalanceNode(Node):
         takes rclpy's private ``take_message``: only on
         :mod:`~spring_balance_ros.node._rclpy_compat`'s fast path (else one message a call).
         On the fast path the subscription is raw: the messages are CDR bytes, decoded by
-        ``CachedJointStateDecoder``; elsewhere they are typed JointStates. The monitoring
-        outputs of the messages taken in one call (a burst) are published at its end
+        ``CachedJointStateDecoder``; elsewhere they are typed JointStates. With
+        ``monitor_rate_hz`` 0 each message's monitoring outputs are published with it; when
+        decimated, those of the messages taken in one call (a burst) at its end
         (``_publish_monitoring``).
         """
         self._burst.clear()
@@ -423,9 +438,15 @@ class SpringBalanceNode(Node):
                 try:
                     sec, nanosec, frame_id, names, positions = self._decoder.decode(message)
                 except Malformed as err:
-                    self._drop(Rejection(MALFORMED_CDR, f'{err.reason}: {err.detail}'))
-                    return
-            else:
+                    # what the public path (rclpy's typed take) accepts is evaluated here too:
+                    # a message whose fields parse but which has more spare bytes after them
+                    typed = (_deserialized_joint_state(message)
+                             if err.reason == TRAILING_BYTES else None)
+                    if typed is None:
+                        self._drop(Rejection(MALFORMED_CDR, f'{err.reason}: {err.detail}'))
+                        return
+                    message = typed
+            if type(message) is not bytes:
                 header = message.header
                 stamp = header.stamp
                 sec, nanosec, frame_id = stamp.sec, stamp.nanosec, header.frame_id
@@ -449,9 +470,10 @@ class SpringBalanceNode(Node):
                 return
             evaluation = active.model.evaluate(merger.positions)
             efficiency = float(evaluation.system_efficiency)
-            # a NaN or Inf in any output makes this sum non-finite (they propagate, and the
-            # residual is gravity - spring torque: not finite if either is not); a Python sum
-            # of a few floats costs less than numpy's reductions (1.7 us against 11 us)
+            # a NaN or Inf in any published output makes this sum non-finite (they propagate,
+            # and the residual is gravity - spring torque: not finite if either is not; every
+            # pair term comes from the same poses as the spring torque); a Python sum of a few
+            # floats costs less than numpy's reductions (1.7 us against 11 us)
             if not math.isfinite(sum(evaluation.residual_torque.tolist())
                                  + sum(evaluation.counter_torque.tolist())
                                  + sum(evaluation.joint_efficiency.tolist()) + efficiency):
@@ -484,7 +506,7 @@ class SpringBalanceNode(Node):
             self._callback_failed('joint_states', err)
 
     def _publish_monitoring(self) -> None:
-        """Publish the torques and efficiencies of a burst's due slots, newest evaluations first.
+        """Publish the due slots' torques and efficiencies from the burst's newest evaluations.
 
         With ``_slots_due`` slots due among the burst's evaluations, the newest that many are
         published (in order): with ``monitor_rate_hz`` 0 every one; when decimated, the slot

@@ -30,7 +30,11 @@ import numpy.typing as npt
 from spring_balance_ros.interface.cdr.layout import align, max_trailing, skeleton
 from spring_balance_ros.interface.cdr.messages import JointStateLayout
 
-__all__ = ['Malformed', 'Parsed', 'parse', 'structural_offsets']
+__all__ = ['Malformed', 'Parsed', 'parse', 'structural_offsets', 'TRAILING_BYTES']
+
+
+#: The reason of a message whose fields parse but which has too many bytes after them.
+TRAILING_BYTES = 'trailing bytes'
 
 
 class Malformed(Exception):  # noqa: N818 - control flow of the decoder, never escapes it
@@ -112,7 +116,7 @@ def parse(data: bytes) -> Parsed:
         offsets.append(pos)
         pos += 8 * count
     if size - pos > max_trailing(counts[0], counts[1], counts[2]):
-        raise Malformed('trailing bytes', f'{size - pos} bytes after the last field')
+        raise Malformed(TRAILING_BYTES, f'{size - pos} bytes after the last field')
     return Parsed(
         layout=JointStateLayout(frame_id, names, counts[0], counts[1], counts[2]),
         little=little,

@@ -439,27 +439,15 @@ class BalanceModel:
             products[plan.cubic_start:] *= forms.take(plan.third)
         linear = plan.linear @ products
         length = np.sqrt(linear[plan.squared_length])
-        if self._other_springs.size:
-            tension, energy = self._tension_and_energy(length[:, None])
-            tension, energy = tension[:, 0], energy[:, 0]
-        else:  # all zero free length: T = k l, E = T l / 2
-            tension = self._zfl_stiffness[:, 0] * length
-            energy = 0.5 * tension * length
+        tension, energy = self._tension_and_energy(length)
         spring_torque = linear[plan.zfl_torque]
         if self._other_springs.size:
-            others = self._other_springs
-            per_length = tension[others] / np.maximum(length[others], _LENGTH_FLOOR)
-            spring_torque = spring_torque + self._other_moment_scatter @ (
-                linear[plan.other_moments] * per_length[self._other_entry_spring])
+            spring_torque = spring_torque + self._other_spring_torque(
+                tension, length, linear[plan.other_moments])
         joints = len(self.joint_names)
         signed = linear[plan.signed]
         sums = self._magnitude_sums @ np.abs(linear[plan.pair_block])
-        ratios = len(sums) - joints >> 1  # e_1..e_n, e_sys, e_S per spring
-        denominator = sums[joints + ratios:]
-        efficiency = np.divide(sums[joints:joints + ratios], denominator,
-                               out=np.ones(ratios), where=denominator > self._single_floor)
-        if self._efficiency_undefined.size:
-            efficiency[joints + 1 + self._efficiency_undefined] = np.nan
+        efficiency = self._efficiencies(sums, self._single_floor)
         return Evaluation(
             joint_names=self.joint_names,
             spring_names=self.spring_names,
@@ -577,10 +565,7 @@ class BalanceModel:
         zfl_entries = self._zfl_moment_scatter.shape[1]
         spring_torque = self._zfl_moment_scatter @ moments[:zfl_entries]
         if self._other_springs.size:
-            others = self._other_springs
-            per_length = tension[others] / np.maximum(length[others], _LENGTH_FLOOR)
-            spring_torque += self._other_moment_scatter @ (
-                moments[zfl_entries:] * per_length[self._other_entry_spring])
+            spring_torque += self._other_spring_torque(tension, length, moments[zfl_entries:])
 
         pair_terms = self._pair_terms
         if self._pair_reduce is None:  # torques and pseudo-stiffnesses are adjacent terms
@@ -594,12 +579,7 @@ class BalanceModel:
         absolute = (np.abs(pair_block) if scratch is None else np.abs(
             pair_block, out=scratch.array(self, 'pair magnitude', pair_block.shape)))
         sums = self._magnitude_sums @ absolute
-        ratios = len(sums) - joints >> 1  # e_1..e_n, e_sys, e_S per spring
-        numerator, denominator = sums[joints:joints + ratios], sums[joints + ratios:]
-        efficiency = np.divide(numerator, denominator, out=np.ones_like(numerator),
-                               where=denominator > self._efficiency_floor)  # 1 where 0 / 0
-        if self._efficiency_undefined.size:
-            efficiency[joints + 1 + self._efficiency_undefined] = np.nan
+        efficiency = self._efficiencies(sums, self._efficiency_floor)
         return SpringColumns(
             spring_torque=spring_torque,
             balancing_torque=signed[:joints],
@@ -613,16 +593,43 @@ class BalanceModel:
             spring_energy=energy,
         )
 
+    def _other_spring_torque(self, tension: np.ndarray, length: np.ndarray,
+                             moments: np.ndarray) -> np.ndarray:
+        """The non-ZFL springs' torque: sum over their entries of (T / l) times the moment.
+
+        ``moments`` are those springs' entries (their -1 folded in), ``(E, N)`` or ``(E,)``
+        like ``tension`` and ``length``.
+        """
+        others = self._other_springs
+        per_length = tension[others] / np.maximum(length[others], _LENGTH_FLOOR)
+        return self._other_moment_scatter @ (moments * per_length[self._other_entry_spring])
+
+    def _efficiencies(self, sums: np.ndarray, floor: np.ndarray) -> np.ndarray:
+        """e_1..e_n, e_sys and e_S per spring from the magnitude sums (``_magnitude_sums``).
+
+        One division of the numerator rows by the denominator rows; 1 where the denominator is
+        not above ``floor`` (0 / 0), NaN for the springs whose efficiency is undefined.
+        """
+        joints = len(self.joint_names)
+        ratios = len(sums) - joints >> 1
+        numerator, denominator = sums[joints:joints + ratios], sums[joints + ratios:]
+        efficiency = np.divide(numerator, denominator, out=np.ones_like(numerator),
+                               where=denominator > floor)
+        if self._efficiency_undefined.size:
+            efficiency[joints + 1 + self._efficiency_undefined] = np.nan
+        return efficiency
+
     def _tension_and_energy(self, length: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Each spring's T and E (its law) for lengths ``(S, N)``."""
+        """Each spring's T and E (its law) for lengths ``(S, N)``, or ``(S,)`` for one."""
+        stiffness = self._zfl_stiffness if length.ndim == 2 else self._zfl_stiffness[:, 0]
         if self._other_springs.size == 0:  # all zero free length: T = k l, E = T l / 2
-            tension = self._zfl_stiffness * length
+            tension = stiffness * length
             return tension, 0.5 * tension * length
         tension = np.empty_like(length)
         energy = np.empty_like(length)
         if self._zfl_springs.size:
             zfl_length = length[self._zfl_springs]
-            tension[self._zfl_springs] = zfl_tension = self._zfl_stiffness * zfl_length
+            tension[self._zfl_springs] = zfl_tension = stiffness * zfl_length
             energy[self._zfl_springs] = 0.5 * zfl_tension * zfl_length
         for index in self._other_springs:
             law = self._laws[index]

@@ -225,16 +225,14 @@ class SpringBalanceNode(Node):
             raise ConfigError(f'parameters: {err}') from err
         self._loss = InputLossEstimator(pause_s=self._settings.stale_timeout_s)
 
-        #: ``(publisher, evaluation field)`` per torque topic.
-        self._torque_outputs = tuple((self._output_publisher(JointState, f'~/{field}'), field)
-                                     for field in TORQUE_FIELDS)
-        self._efficiency_publisher = self._output_publisher(
-            Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}')
-        #: ``(publish serialised bytes, evaluation field)`` per torque topic, and the
-        #: efficiency's: the hot path's sends (rclpy_compat.raw_publish)
-        self._torque_sends = tuple((rclpy_compat.raw_publish(publisher), field)
-                                   for publisher, field in self._torque_outputs)
-        self._efficiency_send = rclpy_compat.raw_publish(self._efficiency_publisher)
+        #: ``(publish serialised bytes, evaluation field)`` per torque topic, and the system
+        #: efficiency's: the hot path's sends (rclpy_compat.raw_publish; the node keeps the
+        #: publishers)
+        self._torque_sends = tuple(
+            (rclpy_compat.raw_publish(self._output_publisher(JointState, f'~/{field}')), field)
+            for field in TORQUE_FIELDS)
+        self._efficiency_send = rclpy_compat.raw_publish(
+            self._output_publisher(Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}'))
         self._effort_publisher = (
             self._output_publisher(Float64MultiArray, EFFORT_COMMAND_TOPIC)
             if self._settings.effort_command_enabled else None)
@@ -412,8 +410,6 @@ class SpringBalanceNode(Node):
         decimated, those of the messages taken in one call (a burst) at its end
         (``_publish_monitoring``).
         """
-        self._burst.clear()
-        self._slots_due = 0
         self._process_joint_state(message)
         if self._drain_joint_states:
             try:
@@ -509,16 +505,16 @@ class SpringBalanceNode(Node):
         """Publish the due slots' torques and efficiencies from the burst's newest evaluations.
 
         With ``_slots_due`` slots due among the burst's evaluations, the newest that many are
-        published (in order): with ``monitor_rate_hz`` 0 every one; when decimated, the slot
-        is filled by the newest evaluation of the burst, not by its oldest, most delayed one,
-        and a burst that catches up on missed slots (``MONITOR_CATCH_UP_S``) fills as many as
-        before. With ``monitor_rate_hz`` 0 each evaluation is published as soon as it is made
-        (a burst of one). The newest evaluation is kept for ``~/springs``.
+        published (in order): when decimated, the slot is filled by the newest evaluation of
+        the burst, not by its oldest, most delayed one, and a burst that catches up on missed
+        slots (``MONITOR_CATCH_UP_S``) fills as many as before. With ``monitor_rate_hz`` 0
+        each evaluation is published as soon as it is made (a burst of one). The newest
+        evaluation is kept for ``~/springs``. The burst and its slots start afresh after.
         """
         burst = self._burst
-        if not burst:
-            return
         try:
+            if not burst:
+                return
             due = self._slots_due
             for evaluation, efficiency, sec, nanosec, frame_id, active in (
                     burst[-due:] if due else ()):

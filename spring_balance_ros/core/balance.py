@@ -473,7 +473,7 @@ class BalanceModel:
         moments = self._moment_terms
         zfl_entries = self._zfl_moment_scatter.shape[1]
         return plan_single_pose(
-            self._polynomials, self.robot.tree._homogeneous_index,
+            self._polynomials, self.robot.tree.homogeneous_index,
             squared_length_terms=self._squared_length_terms,
             zfl_moment_terms=slice(moments.start, moments.start + zfl_entries),
             zfl_moment_scatter=self._zfl_moment_scatter,

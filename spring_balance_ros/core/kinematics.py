@@ -350,8 +350,12 @@ class JointTree:
         return poses
 
     @cached_property
-    def _homogeneous_index(self) -> np.ndarray:
-        """Where each pose-stack row is in the stacked 4 x 4 placements, flattened."""
+    def homogeneous_index(self) -> np.ndarray:
+        """Where each pose-stack row is in the stacked 4 x 4 placements, flattened.
+
+        ``(pose_rows, 1)``: the placements are Pinocchio's ``data.oMi`` (``homogeneous``), one
+        per body; ``single_pose`` reads the pose rows it needs from them.
+        """
         index = np.empty((self.pose_rows, 1), dtype=np.intp)
         index[ONE_ROW] = 15  # the ground placement's bottom-right 1
         for body in range(1, self.body_count):
@@ -360,11 +364,6 @@ class JointTree:
                     index[pose_row(body, 3 * i + j)] = 16 * body + 4 * i + j
                 index[pose_row(body, 9 + i)] = 16 * body + 4 * i + 3
         return index
-
-    def poses_from_placements(self, placements: Iterable[pin.SE3]) -> np.ndarray:
-        """Pose stack ``(pose_rows, 1)`` from Pinocchio's world placements (``data.oMi``)."""
-        stacked = np.array([placement.homogeneous for placement in placements])
-        return stacked.ravel()[self._homogeneous_index]
 
     @cached_property
     def neutral_axes(self) -> np.ndarray:

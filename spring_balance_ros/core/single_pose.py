@@ -114,7 +114,7 @@ def plan_single_pose(
         The model's compiled terms.
     homogeneous_index
         ``(pose_rows, 1)`` where each pose-stack row is in the stacked placements of every
-        body (``JointTree._homogeneous_index``).
+        body (``JointTree.homogeneous_index``).
     squared_length_terms, zfl_moment_terms, other_moment_terms, pair_torque_terms, pseudo_terms
         Term ranges: l^2 per spring, ZFL moments (-k folded in), other moments, pair torques
         on the model joints and pseudo-stiffnesses.

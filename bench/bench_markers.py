@@ -95,7 +95,7 @@ def node_builder(markers: SpringMarkers, stamp: Time) -> MarkerArray:
 
 
 def bag_builder(markers: SpringMarkers, sec: int, nanosec: int) -> bytes:
-    """The bag tool's former ``marker_array_cdr``: rosbags objects and ``serialize_cdr``."""
+    """The bag tool's former marker builder: rosbags objects and ``serialize_cdr``."""
     header = T['Header'](stamp=T['Time'](sec=sec, nanosec=nanosec), frame_id=markers.frame_id)
     point, marker = T['Point'], T['Marker']
     items = []

@@ -50,11 +50,11 @@ from typing import Any, Final, TextIO
 import numpy as np
 import numpy.typing as npt
 
-from spring_balance_ros.bag.markers import marker_array_cdr, MarkerSchedule
+from spring_balance_ros.bag.markers import MarkerSchedule
 from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
 from spring_balance_ros.bag.writer import CsvWriter, OutputBag
 from spring_balance_ros.core.balance import BalanceModel, Evaluation
-from spring_balance_ros.interface.cdr import decode_joint_states
+from spring_balance_ros.interface.cdr import decode_joint_states, encode_marker_array
 from spring_balance_ros.interface.markers import MarkerGeometry
 from spring_balance_ros.interface.outputs import attachments_payload, evaluation_messages
 from spring_balance_ros.interface.stream_merger import (
@@ -570,7 +570,7 @@ def analyse_input(
                                 out.write(log_ns[start:row + 1], {
                                     name: values[start:row + 1]
                                     for name, values in messages.items()})
-                                out.write_springs(int(log_ns[row]), marker_array_cdr(
+                                out.write_springs(int(log_ns[row]), encode_marker_array(
                                     geometry.markers(evaluation.positions[row],
                                                      evaluation.spring_tension[row]),
                                     int(sec[row]), int(nanosec[row])))

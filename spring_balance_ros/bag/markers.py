@@ -13,9 +13,9 @@
 # limitations under the License.
 
 
-"""``/spring_balance/springs`` in a bag: the MarkerArray's CDR and the ticks that get one.
+"""``/spring_balance/springs`` in a bag: the ticks that get a MarkerArray.
 
-The bytes are those the node publishes on ``~/springs``
+Its bytes are those the node publishes on ``~/springs``
 (:func:`spring_balance_ros.interface.cdr.encode_marker_array`, equal to rosbags'
 ``serialize_cdr`` of the message), written once per tick of ``--markers-rate``.
 """
@@ -23,14 +23,6 @@ The bytes are those the node publishes on ``~/springs``
 from __future__ import annotations
 
 import numpy as np
-
-from spring_balance_ros.interface.cdr import encode_marker_array
-from spring_balance_ros.interface.markers import SpringMarkers
-
-
-def marker_array_cdr(markers: SpringMarkers, sec: int, nanosec: int) -> bytes:
-    """The CDR of the MarkerArray of ``markers``, every header ``((sec, nanosec), frame_id)``."""
-    return encode_marker_array(markers, sec, nanosec)
 
 
 class MarkerSchedule:

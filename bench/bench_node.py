@@ -86,6 +86,8 @@ DEFAULT_DOMAIN_ID = 88
 SWEEP_SAMPLES = 4096
 DRAIN_S = 0.5
 READY_TIMEOUT_S = 20.0
+#: The header stamp of a serialised message (sec, nanosec after the 4-byte encapsulation).
+CDR_STAMP = struct.Struct('<iI')
 
 
 def _ros_environment(domain_id: int) -> None:
@@ -143,13 +145,12 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
     # bytes on the fast path), then publishes the burst's monitoring outputs
     process = node._process_joint_state  # noqa: SLF001 -- timing wrapper
     publish_monitoring = node._publish_monitoring  # noqa: SLF001 -- timing wrapper
-    stamp_struct = struct.Struct('<iI')
 
     def timed_process(message: Any) -> None:
         entered = time.time_ns()
         entered_cpu = time.thread_time_ns()
         if type(message) is bytes:
-            sec, nanosec = stamp_struct.unpack_from(message, 4)
+            sec, nanosec = CDR_STAMP.unpack_from(message, 4)
         else:
             sec, nanosec = message.header.stamp.sec, message.header.stamp.nanosec
         input_latency_ns.append(entered - (sec * 1_000_000_000 + nanosec))
@@ -334,11 +335,9 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
     latencies_ns = array('q')
     stamps: set[int] = set()
 
-    stamp_struct = struct.Struct('<iI')
-
     def on_residual(message: bytes) -> None:  # serialised: only the stamp is read
         received_ns = time.time_ns()
-        sec, nanosec = stamp_struct.unpack_from(message, 4)
+        sec, nanosec = CDR_STAMP.unpack_from(message, 4)
         stamp_ns = sec * 1_000_000_000 + nanosec
         latencies_ns.append(received_ns - stamp_ns)
         stamps.add(stamp_ns)

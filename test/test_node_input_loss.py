@@ -46,6 +46,7 @@ def test_a_steady_stream_has_no_gap_and_its_rate() -> None:
 def test_runs_of_removed_messages_are_counted_as_gaps_and_lost() -> None:
     """Runs of 3 and 7 removed: steps of 4 and 8 periods (> 3): two gaps, 10 lost."""
     kept = [index for index in range(300) if not 100 <= index < 103 and not 200 <= index < 207]
+    assert min(set(range(300)) - set(kept)) > input_loss.DEFAULT_HISTORY
     estimator = InputLossEstimator()
     feed(estimator, kept)
     window = estimator.take_window()
@@ -127,9 +128,9 @@ def test_bad_options(options: dict[str, float]) -> None:
 
 
 def removed_runs(runs: list[tuple[int, int]]) -> tuple[set[int], int]:
-    """Messages removed (after 20 kept, ``(keep, drop)`` runs, 20 kept at the end), count."""
+    """Messages removed (after a start-up kept, ``(keep, drop)`` runs, 20 kept), count."""
     removed: set[int] = set()
-    index = 20
+    index = WARM
     for keep, drop in runs:
         index += keep
         removed.update(range(index, index + drop))
@@ -137,7 +138,11 @@ def removed_runs(runs: list[tuple[int, int]]) -> tuple[set[int], int]:
     return removed, index + 20
 
 
-RUNS = st.lists(st.tuples(st.integers(10, 40), st.integers(3, 30)), max_size=8)
+#: Messages kept before the runs: a source's gaps count as loss after its first ``history`` steps.
+WARM = input_loss.DEFAULT_HISTORY + 1
+#: At least 20 kept per run of at most 30 removed: at most 60 % missing, a stream the stamps
+#: still show as steady (more than 2 in 3 missing reads as bunched stamps, not as loss).
+RUNS = st.lists(st.tuples(st.integers(20, 40), st.integers(3, 30)), max_size=8)
 
 
 @settings(max_examples=200, deadline=None)
@@ -169,3 +174,86 @@ def test_jittered_stamps_miscount_a_run_by_at_most_one(runs: list[tuple[int, int
     period = estimator.take_window().period
     assert period.gaps == len(runs)
     assert abs(period.lost - len(removed)) <= len(runs)
+
+
+def bursts(count: int, size: int, *, gap_periods: int, jitter_ns: int = 0) -> list[int]:
+    """Stamps of ``count`` bursts of ``size`` messages, one every ``gap_periods`` periods.
+
+    Within a burst the stamps are alike (or ``jitter_ns`` apart): a publisher at 1 / PERIOD_NS
+    on average that sends in bursts.
+    """
+    return [START_NS + burst * gap_periods * PERIOD_NS + message * jitter_ns
+            for burst in range(count) for message in range(size)]
+
+
+@pytest.mark.parametrize('jitter_ns', [0, 1_000, 100_000])
+def test_bursts_with_nothing_lost_report_no_loss(jitter_ns: int) -> None:
+    """10 messages sharing a stamp (or 1 us / 0.1 ms apart), then a gap of 10 periods.
+
+    Every sent message is received; the stamps are those of a bursty publisher: no loss in
+    any period, including the first (start-up), and the rate is the messages per second.
+    """
+    estimator = InputLossEstimator()
+    stamps = bursts(100, 10, gap_periods=10, jitter_ns=jitter_ns)
+    for start in range(0, len(stamps), 50):  # a report every 50 messages
+        for stamp in stamps[start:start + 50]:
+            estimator.record('joint1', stamp)
+        window = estimator.take_window()
+        assert window.period.lost == 0, (jitter_ns, start, window.period)
+    assert window.total.lost == 0
+    assert window.total.stamped == 1000
+    span_s = (stamps[-1] - stamps[-1 - input_loss.DEFAULT_HISTORY]) / 1e9
+    assert window.rate_hz == pytest.approx(input_loss.DEFAULT_HISTORY / span_s)
+    assert 400.0 < window.rate_hz < 600.0  # 10 messages per 10 periods of 2 ms
+
+
+def test_a_publisher_that_catches_up_after_a_stall_lost_nothing() -> None:
+    """A 5-period stall, then the 4 late messages at once: no net loss in the period."""
+    stamps = [START_NS + index * PERIOD_NS for index in range(100)]
+    stall = stamps[-1] + 5 * PERIOD_NS
+    stamps += [stall + index * 1_000 for index in range(5)]
+    stamps += [stall + (index + 1) * PERIOD_NS for index in range(50)]
+    estimator = InputLossEstimator()
+    for stamp in stamps:
+        estimator.record('joint1', stamp)
+    period = estimator.take_window().period
+    assert (period.gaps, period.lost) == (1, 0)
+
+
+def test_a_stall_at_start_up_is_a_gap_but_not_a_loss() -> None:
+    """The demo's case: a 4-period step among the first messages, nothing removed."""
+    stamps = [START_NS + index * PERIOD_NS for index in range(12)]
+    stamps += [stamps[-1] + (index + 4) * PERIOD_NS for index in range(200)]
+    estimator = InputLossEstimator()
+    for stamp in stamps:
+        estimator.record('joint1', stamp)
+    period = estimator.take_window().period
+    assert (period.gaps, period.lost) == (1, 0)
+
+
+def test_a_loaded_python_publisher_bunches_its_stamps_and_loses_nothing() -> None:
+    """The issue's 100 Hz case: runs of stamps 0.1 ms apart between 10-50 ms steps."""
+    jitter = random.Random(7)
+    stamps, now = [], START_NS
+    for _ in range(300):
+        for _ in range(jitter.randint(1, 8)):
+            stamps.append(now)
+            now += 100_000
+        now += jitter.randint(10, 50) * 1_000_000
+    estimator = InputLossEstimator()
+    for stamp in stamps:
+        estimator.record('joint1', stamp)
+    window = estimator.take_window()
+    assert window.period.lost == 0
+    assert window.period.irregular > 0
+    assert window.rate_hz < 1.5 * len(stamps) / ((stamps[-1] - stamps[0]) / 1e9)
+
+
+def test_early_messages_do_not_hide_a_loss_of_a_later_period() -> None:
+    """A catch-up burst in one period, 10 removed in the next: that period reports the 10."""
+    estimator = InputLossEstimator()
+    feed(estimator, list(range(100)))
+    feed(estimator, [100, 100, 100, 100])  # repeated stamps: early messages
+    estimator.take_window()
+    feed(estimator, [index for index in range(101, 300) if not 200 <= index < 210])
+    assert estimator.take_window().period.lost == 10

@@ -106,6 +106,7 @@ def test_demo_runs_and_summarises(monkeypatch: pytest.MonkeyPatch,
     latency = result['latency_ms']
     assert 0.0 < latency['p50'] <= latency['p99'] <= latency['max']
     assert result['diagnostics']['level'] == 'OK'
+    assert 'lost before reaching the node' not in result['worst_diagnostics']['message']
     assert result['springs'] == ['s14', 's12', 's24', 's34']
     assert 'spring_balance demo' in captured.err  # the live table (plain lines off a TTY)
 
@@ -122,3 +123,20 @@ def test_demo_refuses_bad_input(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
     missing = tmp_path / 'missing.yaml'
     assert cli_main.main(['demo', '--config', str(missing)]) == 2
     assert 'cannot read config' in capsys.readouterr().err
+
+
+def test_demo_reports_the_worst_diagnostics_seen_not_only_the_last() -> None:
+    """A WARN between two OKs is the worst; of two WARNs the first is kept."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+
+    from spring_balance_ros.cli.demo import _worst_status
+
+    def array_of(level: bytes, text: str) -> DiagnosticArray:
+        return DiagnosticArray(status=[DiagnosticStatus(level=level, message=text)])
+
+    messages = [array_of(DiagnosticStatus.OK, 'balanced'),
+                array_of(DiagnosticStatus.WARN, 'residual above 1 N m'),
+                array_of(DiagnosticStatus.WARN, 'later warning'),
+                array_of(DiagnosticStatus.OK, 'balanced')]
+    assert _worst_status(messages) == {'level': 'WARN', 'message': 'residual above 1 N m'}
+    assert _worst_status([]) is None

@@ -140,8 +140,8 @@ def test_gaps_in_the_stamps_are_counted_and_warned(graph: LocalGraph) -> None:
     publisher = graph.helper.create_publisher(JointState, 'joint_states', 100)
     assert graph.spin_until(lambda: publisher.get_subscription_count() > 0)
     start_ns = 1_000_000_000_000
-    skipped = set(range(20, 23)) | set(range(40, 45))
-    stamps = [start_ns + index * 10_000_000 for index in range(60) if index not in skipped]
+    skipped = set(range(80, 83)) | set(range(100, 105))  # after the estimator's start-up
+    stamps = [start_ns + index * 10_000_000 for index in range(120) if index not in skipped]
     stamps += [stamps[-1] + 2_000_000_000 + index * 10_000_000 for index in range(10)]
     node.publish_diagnostics()  # a period of these messages alone
     for stamp in stamps:

@@ -18,7 +18,8 @@ Runs the spring balance node, a publisher that sweeps every joint through the co
 (joint i makes i + 1 full cycles over the run) and subscribers that read the node's topics as
 ``ros2 topic echo`` would; shows a live table on stderr and ends with a summary: messages sent and
 received, max abs residual per joint, mean system efficiency, latency from input stamp to output
-receipt, and the last diagnostics status.
+receipt, the last diagnostics status and the worst one seen during the run (its first report at
+that level: a WARN in the middle of the run is not hidden by a last OK).
 
 Everything stays on this machine: ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` unless set, and
 domain ``ROS_DOMAIN_ID`` (default 42).
@@ -218,12 +219,27 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         live.show(_table_lines(duration, duration, sent, echoes, model.joint_names,
                                diagnostics), math.inf)
         return _summary(config_file, args, sent, echoes, model.joint_names, report,
-                        attachments.last, node)
+                        attachments.last, node, worst=_worst_status(diagnostics.messages))
+
+
+def _worst_status(messages: list[Any]) -> dict[str, Any] | None:
+    """The first of the node's diagnostics statuses at the highest level seen (None: none)."""
+    from spring_balance_ros.node.diagnostics import LEVEL_NAMES
+
+    worst = None
+    for message in messages:
+        for status in message.status[:1]:
+            level = status.level[0] if isinstance(status.level, bytes) else int(status.level)
+            if worst is None or level > worst[0]:
+                worst = (level, status.message)
+    if worst is None:
+        return None
+    return {'level': LEVEL_NAMES.get(worst[0], str(worst[0])), 'message': worst[1]}
 
 
 def _summary(config_file: str, args: argparse.Namespace, sent: int, echoes: dict[str, Any],
              joint_names: tuple[str, ...], report: Any, attachments: Any,
-             node: Any) -> dict[str, Any]:
+             node: Any, *, worst: dict[str, Any] | None = None) -> dict[str, Any]:
     import numpy as np
     import yaml
 
@@ -264,6 +280,7 @@ def _summary(config_file: str, args: argparse.Namespace, sent: int, echoes: dict
         'mean_system_efficiency': float(np.mean(efficiency)) if efficiency else math.nan,
         'latency_ms': latency,
         'diagnostics': {'level': report.level_name, 'message': report.message},
+        'worst_diagnostics': worst or {'level': report.level_name, 'message': report.message},
         'springs': springs,
     }
 
@@ -283,6 +300,8 @@ def format_text(result: dict[str, Any]) -> str:
         f'mean system efficiency: {result["mean_system_efficiency"]:.4f}',
         f'springs: {", ".join(result["springs"]) or "none"}',
         f'diagnostics: {result["diagnostics"]["level"]}: {result["diagnostics"]["message"]}',
+        f'worst diagnostics during the run: {result["worst_diagnostics"]["level"]}: '
+        f'{result["worst_diagnostics"]["message"]}',
         f'{"joint":<12}{"max abs residual":>18}{"max counter-torque":>20}',
     ]
     for name in result['joint_names']:

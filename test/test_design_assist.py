@@ -173,7 +173,7 @@ def test_point_bounds_box_and_per_coordinate(ur5):
 def test_design_output_loads_in_report_and_the_node(cli, tmp_path, graph):
     out = tmp_path / 'design.yaml'
     code, stdout, stderr = cli('design', str(UR5_BARE), '--add-springs', UR5_TEMPLATE,
-                               '--starts', '1', '--samples', '300', '--validation-samples',
+                               '--starts', '2', '--samples', '300', '--validation-samples',
                                '300', '-o', str(out), '--json')
     assert code == 0, stderr
     result = json.loads(stdout)
@@ -188,8 +188,9 @@ def test_design_output_loads_in_report_and_the_node(cli, tmp_path, graph):
     core = design.model().evaluate(np.array(q))
     np.testing.assert_allclose(report['residual_torque'], core.residual_torque, atol=1e-9)
     springs = {spring['name']: spring for spring in result['springs']}
-    for spring in design.springs:
-        assert spring.law.stiffness == pytest.approx(springs[spring.name]['stiffness'])
+    for spring in design.springs:  # -o rounds the stiffness to 0.1 N/m
+        assert spring.law.stiffness == pytest.approx(springs[spring.name]['stiffness'],
+                                                     abs=0.05 + 1e-9)
     from spring_balance_ros.node.graph import joint_state_message
     from node_helpers import Outputs
 

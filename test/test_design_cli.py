@@ -63,7 +63,7 @@ def workspace_residual(path: str | Path, step: float = 30.0) -> float:
 def test_solve_table4_json_and_round_trip(cli, tmp_path):
     out = tmp_path / 'solved.yaml'
     result = run_json(cli, 'design', DEFAULT, '--solve', '*.stiffness,s14.b,s24.b', *FAST,
-                      '-o', str(out))
+                      '-o', str(out), '--exact')
     for key in ('springs', 'max_abs_residual', 'peak_counter_torque', 'efficiency_index'):
         assert key in result
     springs = {spring['name']: spring for spring in result['springs']}
@@ -101,10 +101,14 @@ def test_solve_text_output(cli):
     code, out, err = cli('design', FOUR_LINK, '--solve', '*.stiffness', *FAST)
     assert code == 0, err
     assert 'method pseudo_stiffness' in out and 'efficiency index' in out
-    rows = {line.split()[0]: line.split() for line in out.splitlines() if line.strip()}
+    rows = {}
+    for line in out.splitlines():  # the first row of a name (the build sheet repeats them)
+        if line.strip():
+            rows.setdefault(line.split()[0], line.split())
     for name, k in four_link_stiffness().items():  # Jhuang et al. 2023's Table 3: 1001 ... 1828
-        assert float(rows[f'{name}.stiffness'][-1]) == pytest.approx(k, abs=1e-4)
-        assert float(rows[name][2]) == pytest.approx(k, abs=1e-4)  # the springs table
+        # tables print 5 significant digits
+        assert float(rows[f'{name}.stiffness'][-1]) == pytest.approx(k, rel=5e-5)
+        assert float(rows[name][2]) == pytest.approx(k, rel=5e-5)  # the springs table
 
 
 def test_optimise_beats_brute_force_plots_and_round_trip(cli, tmp_path):
@@ -112,7 +116,7 @@ def test_optimise_beats_brute_force_plots_and_round_trip(cli, tmp_path):
     bounds = [f'--bound={key}={low}:{high}' for key, (low, high) in FOUR_LINK_BOUNDS.items()]
     result = run_json(cli, 'design', FOUR_LINK, '--optimise', 'counter_torque', *bounds,
                       '--grid-points', '3', '--search-index-step', '60', '--sweep-points', '3',
-                      *FAST, '--plot', str(plots), '-o', str(out))
+                      *FAST, '--plot', str(plots), '-o', str(out), '--exact')
     grid14, grid24 = np.meshgrid(np.linspace(*FOUR_LINK_BOUNDS['s14.a'], 46),
                                  np.linspace(*FOUR_LINK_BOUNDS['s24.a'], 26))
     brute = sum(peak_counter_torque(grid14, grid24)).min()
@@ -136,7 +140,7 @@ def test_pareto_front_counter_torque_against_bracket_length(cli, tmp_path):
     out, plots = tmp_path / 'front.yaml', tmp_path / 'plots'
     result = run_json(cli, 'design', FOUR_LINK, '--pareto', 'counter_torque,s14.a',
                       '--vary', 's14.a', '--bound', 's14.a=0.1:0.96', '--grid-points', '5',
-                      '--plot', str(plots), '-o', str(out))
+                      '--plot', str(plots), '-o', str(out), '--exact')
     assert result['conflict'] and len(result['front']) >= 5
     a14 = np.array([point['values']['s14.a'] for point in result['front']])
     z = np.array([point['objectives']['counter_torque'] for point in result['front']])
@@ -168,7 +172,7 @@ def test_starting_design_is_balanced_by_the_closed_forms(cli, tmp_path):
     """Lambda_3-2 on Table 3's arm: A14 k14 = G13 and B14 = G14 / G13 (Table 2, no payload)."""
     out = tmp_path / 'start.yaml'
     result = run_json(cli, 'design', DEFAULT, '--starting-design', 'Lambda_3-2', *FAST,
-                      '-o', str(out))
+                      '-o', str(out), '--exact')
     springs = {spring['name']: spring for spring in result['springs']}
     assert sorted(springs) == ['s12', 's14', 's23', 's24']
     _, g13, g14 = gravitational_pseudo_stiffness([R2, R3, R4], [M2, M3, M4])
@@ -182,7 +186,7 @@ def test_retune_matches_table2_and_round_trips(cli, tmp_path):
     out = tmp_path / 'retuned.yaml'
     payload = 2 * M4
     result = run_json(cli, 'retune', DEFAULT, '--payload-mass', str(payload), *FAST,
-                      '-o', str(out))
+                      '-o', str(out), '--exact')
     for key in ('springs', 'max_abs_residual_before', 'max_abs_residual_after',
                 'peak_counter_torque', 'efficiency_index', 'changes'):
         assert key in result

@@ -53,14 +53,35 @@ def check_option(value: float, *, option: str, kind: str) -> float:
     return float(value)
 
 
+#: Significant digits of a number in a text table (JSON keeps full precision).
+TABLE_DIGITS = 5
+
+
+def format_number(value: float, digits: int = TABLE_DIGITS) -> str:
+    """``value`` to ``digits`` significant digits (``%g``): ``1147.169`` -> ``1147.2``.
+
+    ``n/a`` for NaN; ``0`` for zero; large and small magnitudes in exponent form.
+    """
+    if math.isnan(value):
+        return 'n/a'
+    if value == 0:
+        return '0'
+    return f'{value:.{digits}g}'
+
+
+def format_cell(value: object) -> str:
+    """A table cell: floats by ``format_number``, lists of numbers as ``[a, b, c]``."""
+    if isinstance(value, float):
+        return format_number(value)
+    if isinstance(value, (list, tuple)) and value and all(
+            isinstance(item, (int, float)) and not isinstance(item, bool) for item in value):
+        return '[' + ', '.join(format_cell(float(item)) for item in value) + ']'
+    return str(value)
+
+
 def format_table(header: Sequence[str], rows: Sequence[Sequence[object]]) -> str:
-    """A plain text table, numbers right-aligned to 4 significant decimals."""
-    def cell(value: object) -> str:
-        if isinstance(value, float):
-            return 'n/a' if math.isnan(value) else f'{value:.4g}' if abs(value) >= 1e4 else (
-                f'{value:.4f}')
-        return str(value)
-    table = [list(header)] + [[cell(value) for value in row] for row in rows]
+    """A plain text table, numbers right-aligned to ``TABLE_DIGITS`` significant digits."""
+    table = [list(header)] + [[format_cell(value) for value in row] for row in rows]
     widths = [max(len(row[column]) for row in table) for column in range(len(header))]
     lines = ['  '.join(text.ljust(width) if column == 0 else text.rjust(width)
                        for column, (text, width) in enumerate(zip(row, widths)))
@@ -73,8 +94,9 @@ def springs_text(springs: Sequence[dict[str, Any]]) -> str:
     """The springs of a result as a table (law, strength, both attachments)."""
     def where(attachment: dict[str, Any], distance: str, angle: str) -> str:
         if 'point' in attachment:
-            return f'{attachment["link"]} {attachment["point"]}'
-        return f'{attachment["link"]} {attachment[distance]:.6g} m @ {attachment[angle]:g} deg'
+            return f'{attachment["link"]} {format_cell(list(attachment["point"]))}'
+        return (f'{attachment["link"]} {format_number(attachment[distance])} m @ '
+                f'{format_number(attachment[angle])} deg')
     rows = [[spring['name'], spring['law'],
              float(spring.get('stiffness', spring.get('force', spring.get('charge_pressure')))),
              where(spring['proximal'], 'a', 'alpha_deg'), where(spring['distal'], 'b', 'beta_deg')]

@@ -47,18 +47,20 @@ from typing import Any
 from spring_balance_ros.cli import design_assist
 from spring_balance_ros.cli.common import format_table, InputError, parse_numbers, springs_text
 from spring_balance_ros.cli.design_common import (
-    add_common_options, check_common_options, check_workspace_fits, command_outputs,
-    design_figures, figures_text, outputs_text, parse_bounds, plot_folder, torque_plot,
-    write_config)
+    add_common_options, build_sheet_text, check_common_options, check_workspace_fits,
+    command_outputs, design_figures, figures_text, outputs_text, parse_bounds, plot_folder,
+    rounding_effect, rounding_text, torque_plot, write_config)
 from spring_balance_ros.cli.output_paths import Outputs
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config
+from spring_balance_ros.design.build_sheet import build_sheet, BUILD_SHEET_CONFIGURATIONS
 from spring_balance_ros.design.configurations import (
     efficient_configurations, MAX_LINKS, starting_design)
 from spring_balance_ros.design.optimise import (
     DEFAULT_GRID_POINTS, DEFAULT_INDEX_STEP_DEG, OBJECTIVES, optimise, OptimiseResult,
     pareto_front)
 from spring_balance_ros.design.problem import DesignProblem
+from spring_balance_ros.design.rounding import rounded_springs
 from spring_balance_ros.design.solve import METHODS, solve_balance, SolveResult
 from spring_balance_ros.design.sweeps import parameter_sweep, sweep_values
 
@@ -134,6 +136,7 @@ def _mode(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> dict[str, Any]:
     mode = _mode(args)
     check_common_options(args)
+    design_assist.check_template_options(args)
     if not (math.isfinite(args.search_index_step) and args.search_index_step > 0):
         raise InputError(f'--search-index-step must be a positive finite number, got '
                          f'{args.search_index_step}')
@@ -187,9 +190,25 @@ def _finish(action: str, args: argparse.Namespace, config: Any, springs: Any,
                              max_configurations=args.max_configurations)
     result: dict[str, Any] = {'action': action, 'config': str(config.source), **figures,
                               **extra}
-    result['output'] = write_config(designed, outputs)
+    bounds = _written_bounds(args, extra)
+    budget = min(args.max_configurations, BUILD_SHEET_CONFIGURATIONS)
+    built = springs if args.exact else rounded_springs(springs, bounds)
+    result['build_sheet'] = build_sheet(
+        problem, built, step_deg=args.step, max_configurations=budget,
+        progress=ProgressBar('build sheet')).as_dict()
+    result['rounding'] = None if args.exact else rounding_effect(
+        problem, springs, bounds=bounds, step_deg=args.step, max_configurations=budget)
+    result['output'] = write_config(designed, outputs, bounds=bounds)
     result['plots'] = [torque_plot(problem, springs, args, outputs)] if args.plot else []
     return result
+
+
+def _written_bounds(args: argparse.Namespace, extra: dict[str, Any]) -> dict[str, Any]:
+    """The bounds the rounding of ``-o`` keeps to: ``--bound`` and an optimisation's own."""
+    bounds = dict(parse_bounds(args.bound))
+    for key, item in extra.get('optimise', {}).get('vary', {}).items():
+        bounds[key] = tuple(item['bounds'])
+    return bounds
 
 
 def _solve_summary(solved: SolveResult) -> dict[str, Any]:
@@ -332,6 +351,7 @@ def format_text(result: dict[str, Any]) -> str:
     lines.append(format_table(['solved for balance', 'before', 'after'], rows))
     lines.append(f'method {solve["method"]}; free directions {solve["free_directions"]}')
     lines.extend(['', springs_text(result['springs']), '', figures_text(result)])
+    lines += build_sheet_text(result.get('build_sheet')) + rounding_text(result.get('rounding'))
     return '\n'.join(lines + outputs_text(result))
 
 

@@ -29,7 +29,8 @@ from typing import Any
 
 from spring_balance_ros.cli.common import format_table, InputError, parse_numbers
 from spring_balance_ros.cli.design_common import (
-    outputs_text, parse_bounds, plot_folder, write_config)
+    build_sheet_text, outputs_text, parse_bounds, plot_folder, rounding_effect, rounding_text,
+    write_config)
 from spring_balance_ros.cli.output_paths import Outputs
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import BalanceConfig
@@ -37,9 +38,11 @@ from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.design.assist import (
     assist_bounds, AssistResult, DEFAULT_REGULARISATION, DEFAULT_SAMPLES, DEFAULT_STARTS,
     DEFAULT_VALIDATION_SAMPLES, fit_assist, template_springs, VALIDATION_GAP)
+from spring_balance_ros.design.build_sheet import build_sheet, BUILD_SHEET_CONFIGURATIONS
 from spring_balance_ros.design.parameters import Parameter, parse_parameters
 from spring_balance_ros.design.planar import exact_chain
 from spring_balance_ros.design.problem import DesignProblem
+from spring_balance_ros.design.rounding import bounds_by_key, rounded_springs
 from spring_balance_ros.design.spring_fit import fits_fast
 from spring_balance_ros.design.sweeps import DEFAULT_SWEEP_POINTS, torque_sweep
 
@@ -53,6 +56,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument('--add-springs', metavar='LINK:LINK[,...]',
                        help='add ZFL springs between these links (proximal:distal; repeat a '
                             'pair for two springs) and fit their stiffness and points')
+    group.add_argument('--names', metavar='NAME[,...]',
+                       help='names of the --add-springs springs, in order (default: s1, s2, '
+                            '... not taken yet)')
+    group.add_argument('--max-bracket', type=float, metavar='R',
+                       help='largest distance (m) of an --add-springs point from its link '
+                            'origin (default: the longest joint-to-joint distance on the '
+                            "spring's path)")
     group.add_argument('--starts', type=int, default=DEFAULT_STARTS, metavar='N',
                        help='seeded starts of the fit (default: %(default)s)')
     group.add_argument('--seed', type=int, default=0, metavar='S',
@@ -75,6 +85,18 @@ def check_arguments(args: argparse.Namespace) -> None:
     if not (math.isfinite(args.regularisation) and args.regularisation >= 0):
         raise InputError(f'--regularisation must be a finite number >= 0, got '
                          f'{args.regularisation}')
+    check_template_options(args)
+
+
+def check_template_options(args: argparse.Namespace) -> None:
+    """``--names`` and ``--max-bracket`` need ``--add-springs``; a bracket is a length > 0."""
+    for option, value in (('--max-bracket', args.max_bracket), ('--names', args.names)):
+        if value is not None and not args.add_springs:
+            raise InputError(f'{option} needs --add-springs')
+    if args.max_bracket is not None and not (math.isfinite(args.max_bracket)
+                                             and args.max_bracket > 0):
+        raise InputError(f'--max-bracket must be a positive length in m, got '
+                         f'{args.max_bracket}')
 
 
 def applies(config: BalanceConfig, unknowns: str) -> bool:
@@ -109,13 +131,17 @@ def run(args: argparse.Namespace, config: BalanceConfig, outputs: Outputs, *,
     check_arguments(args)
     problem = DesignProblem.from_source(config)
     template_bounds: dict[str, tuple[float, float]] = {}
+    point_radius: dict[str, float] = {}
     parameters: list[Parameter] = []
     added: tuple[str, ...] = ()
     if args.add_springs:
-        template = template_springs(problem, args.add_springs, seed=args.seed)
+        names = None if args.names is None else args.names.split(',')
+        template = template_springs(problem, args.add_springs, seed=args.seed, names=names,
+                                    max_bracket=args.max_bracket)
         problem = problem.with_springs(problem.springs + template.springs)
         parameters.extend(template.parameters)
         template_bounds = dict(template.point_bounds)
+        point_radius = dict(template.point_radius)
         added = tuple(spring.name for spring in template.springs)
     if unknowns:
         parameters.extend(item for item in parse_parameters(unknowns, problem.springs)
@@ -129,18 +155,55 @@ def run(args: argparse.Namespace, config: BalanceConfig, outputs: Outputs, *,
         problem, parameters, bounds=bounds, objective=objective, starts=args.starts,
         seed=args.seed, samples=args.samples, validation_samples=args.validation_samples,
         weights=weights, regularisation=args.regularisation, tolerance=args.tolerance,
-        added=added, progress=bar, note=lambda text: setattr(bar, 'label', f'fit ({text})'))
+        added=added, progress=bar, note=lambda text: setattr(bar, 'label', f'fit ({text})'),
+        point_radius=point_radius)
     if args.tolerance is not None and not result.balanced:
         raise DesignError(f'no design within --tolerance {args.tolerance:g} N m: the best '
                           f'leaves peak |residual| {result.validation.peak_residual.max():.4g} '
                           f'N m', best=result)
     summary = result.as_dict()
-    output = write_config(result.config, outputs)
+    designed = problem.with_springs(result.springs)
+    fitted_bounds = bounds_by_key(result.parameters, result.bounds)
+    output = write_config(result.config, outputs, bounds=fitted_bounds, radii=point_radius)
+    budget = min(args.max_configurations, BUILD_SHEET_CONFIGURATIONS)
+    extra: dict[str, Any] = {
+        'brackets': bracket_summary(designed, added, result, args.max_bracket),
+        'build_sheet': build_sheet(
+            designed, result.springs if args.exact else rounded_springs(
+                result.springs, fitted_bounds, radii=point_radius),
+            step_deg=args.step, max_configurations=budget,
+            progress=ProgressBar('build sheet')).as_dict(),
+        'rounding': None if args.exact else rounding_effect(
+            designed, result.springs, bounds=fitted_bounds, radii=point_radius,
+            step_deg=args.step, max_configurations=budget),
+    }
     plots = []
     if args.plot:
-        plots = _plots(args, problem.with_springs(result.springs), result, outputs)
-    return {'action': 'assist', 'config': str(config.source), **summary,
+        plots = _plots(args, designed, result, outputs)
+    return {'action': 'assist', 'config': str(config.source), **summary, **extra,
             'output': output, 'plots': plots}
+
+
+def bracket_summary(problem: DesignProblem, added: tuple[str, ...], result: AssistResult,
+                    max_bracket: float | None) -> dict[str, Any]:
+    """Each added point's distance from its link origin, and the share carried it costs.
+
+    ``cost`` per joint is the floor's ``at most`` minus what the design carries: the share of
+    the peak gravity torque that springs on these links could carry with brackets of any size
+    and these do not.
+    """
+    distances = {}
+    for spring in result.springs:
+        if spring.name in added:
+            for side in ('proximal', 'distal'):
+                point = getattr(spring, side).point
+                distances[f'{spring.name}.{side}'] = float(math.sqrt(sum(
+                    value * value for value in point)))
+    carried = result.validation.carried
+    cost = [None if math.isnan(most) or math.isnan(share) else float(most - share)
+            for most, share in zip(result.at_most, carried)]
+    return {'max_bracket': max_bracket, 'distance': distances,
+            'largest_distance': max(distances.values(), default=0.0), 'cost_in_carried': cost}
 
 
 def _plots(args: argparse.Namespace, problem: DesignProblem, result: AssistResult,
@@ -183,17 +246,6 @@ def format_text(result: dict[str, Any]) -> str:
         if result['floor']['spanned'][index] and validation['carried'][index] is not None:
             lines.append(f'{joint}: carried {_percent(validation["carried"][index])} of at most '
                          f'{_percent(result["at_most"][index])}')
-    spring_rows = []
-    for item in result['spring_figures']:
-        spring_rows.append([item['name'], f'{item["proximal_link"]} -> {item["distal_link"]}',
-                            _point(item['proximal_point']), _point(item['distal_point']),
-                            item['stiffness'], item['shortest'], item['longest'],
-                            item['tension_min'], item['tension_max']])
-    if spring_rows:
-        lines += ['', format_table(['spring', 'links', 'proximal point (m)', 'distal point (m)',
-                                    'k (N/m)', 'shortest (m)', 'longest (m)', 'min T (N)',
-                                    'max T (N)'], spring_rows),
-                  '(points in the link frames; lengths and tensions over the validation poses)']
     workspace = result['validation_workspace']
     lines += ['', f'training: {_workspace_text(result["training_workspace"])}; validation: '
                   f'{_workspace_text(workspace)} plus {workspace["witness_poses"]} floor poses']
@@ -212,11 +264,24 @@ def format_text(result: dict[str, Any]) -> str:
                      f'better)')
     lines.append('balanced (within the tolerance)' if result['balanced'] else
                  f'not balanced: peak |residual| above {result["tolerance"]:.3g} N m')
+    lines += _brackets_text(result.get('brackets'), result['joints'])
+    lines += build_sheet_text(result.get('build_sheet'))
+    lines += rounding_text(result.get('rounding'))
     return '\n'.join(lines + outputs_text(result))
 
 
-def _point(point: list[float] | None) -> str:
-    return 'planar' if point is None else '[' + ', '.join(f'{value:.4f}' for value in point) + ']'
+def _brackets_text(brackets: dict[str, Any] | None, joints: list[str]) -> list[str]:
+    """The farthest added point and what the bracket size costs in share carried."""
+    if not brackets or not brackets['distance']:
+        return []
+    limit = ("default: the arm's own link lengths" if brackets['max_bracket'] is None
+             else f'--max-bracket {brackets["max_bracket"]:g} m')
+    costs = [f'{joint} {_percent(cost)}' for joint, cost in zip(joints,
+                                                                brackets['cost_in_carried'])
+             if cost is not None]
+    return [f'brackets ({limit}): farthest point {brackets["largest_distance"]:.4g} m from its '
+            f'link origin; cost in share carried (at most - carried): '
+            f'{", ".join(costs) or "none"}']
 
 
 def _workspace_text(workspace: dict[str, Any]) -> str:

@@ -23,9 +23,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Mapping, Sequence
 
-from spring_balance_ros.cli.common import format_table, InputError
+from spring_balance_ros.cli.common import format_cell, format_number, format_table, InputError
 from spring_balance_ros.cli.output_paths import add_force_option, config_inputs, Outputs
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.attachments import Spring
@@ -34,6 +34,8 @@ from spring_balance_ros.core.errors import SpringBalanceError
 from spring_balance_ros.core.sampling import check_budget, check_step, DEFAULT_MAX_CONFIGURATIONS
 from spring_balance_ros.design.parameters import parse_bound
 from spring_balance_ros.design.problem import BalanceCheck, DesignProblem
+from spring_balance_ros.design.rounding import (
+    Bounds, POINT_STEP_M, rounded_springs, STIFFNESS_STEP)
 from spring_balance_ros.design.sweeps import DEFAULT_SWEEP_POINTS, DIAGONAL, torque_sweep
 
 REPORT_MAX_CONFIGURATIONS = DEFAULT_MAX_CONFIGURATIONS
@@ -88,6 +90,9 @@ def add_common_options(parser: argparse.ArgumentParser) -> None:
                              '(default: %(default)s)')
     parser.add_argument('-o', '--output', metavar='OUT.yaml',
                         help='write the resulting config (loadable by every command)')
+    parser.add_argument('--exact', action='store_true',
+                        help='write -o at full precision (default: points and lengths to '
+                             '0.1 mm, stiffness to 0.1 N/m, as a workshop builds them)')
     add_force_option(parser)
 
 
@@ -144,7 +149,8 @@ def command_outputs(args: argparse.Namespace, config: str | None, *,
     Both are declared at once (refused before any work when they would touch the config or
     its URDF, or exist without ``--force``); ``plot_names`` are the plots known to be written.
     """
-    outputs = Outputs(config_inputs(config), force=args.force)
+    outputs = Outputs(config_inputs(config), force=args.force,
+                      full_precision=getattr(args, 'exact', False))
     try:
         if output and getattr(args, 'output', None) is not None:
             outputs.file(args.output, option='-o')
@@ -157,9 +163,13 @@ def command_outputs(args: argparse.Namespace, config: str | None, *,
 
 
 def write_config(config: BalanceConfig | None, outputs: Outputs,
-                 path: str | None = None) -> str | None:
+                 path: str | None = None, *, bounds: Bounds | None = None,
+                 radii: Mapping[str, float] | None = None) -> str | None:
     """Write ``config`` to the declared ``-o`` output (or to ``path``, declared now).
 
+    The springs are rounded as a workshop measures them (``design.rounding``: points 0.1 mm,
+    stiffness 0.1 N/m), inside ``bounds`` (keyed as the parameters) and the bracket ``radii``
+    (by point) where they were inside; not when ``outputs.full_precision`` (``--exact``).
     Returns the path it will have once ``outputs`` is committed (None without ``-o``).
     """
     temporary = outputs.file(path, option='-o') if path is not None else outputs.temporary('-o')
@@ -167,12 +177,81 @@ def write_config(config: BalanceConfig | None, outputs: Outputs,
         return None
     if config is None:
         raise InputError('-o needs a design that came from a config file')
+    if not outputs.full_precision:
+        config = config.with_springs(rounded_springs(config.springs, bounds, radii=radii))
     try:
         config.dump(temporary)
     except OSError as err:
         raise InputError(f'-o: cannot write {outputs.final(temporary)}: '
                          f'{err.strerror or err}') from err
     return outputs.final(temporary)
+
+
+def rounding_effect(problem: DesignProblem, springs: Sequence[Spring], *,
+                    bounds: Bounds | None = None, radii: Mapping[str, float] | None = None,
+                    step_deg: float | None,
+                    max_configurations: int = REPORT_MAX_CONFIGURATIONS) -> dict[str, Any]:
+    """What rounding ``springs`` as ``write_config`` does changes in the residual.
+
+    The design and its rounded springs are checked over the same workspace sample. Keys:
+    ``point_step_m``, ``stiffness_step``, ``max_abs_residual`` (rounded, per joint),
+    ``max_abs_residual_unrounded`` and ``peak_residual_change`` (largest rounded minus largest
+    unrounded, N m).
+    """
+    rounded = rounded_springs(springs, bounds, radii=radii)
+    before = problem.check(springs, step_deg=step_deg, max_configurations=max_configurations,
+                           progress=ProgressBar('design before rounding'))
+    after = problem.check(rounded, step_deg=step_deg, max_configurations=max_configurations,
+                          progress=ProgressBar('rounded design'))
+    return {'point_step_m': POINT_STEP_M, 'stiffness_step': STIFFNESS_STEP,
+            'max_abs_residual': after.max_abs_residual.tolist(),
+            'max_abs_residual_unrounded': before.max_abs_residual.tolist(),
+            'peak_residual_change': float(after.max_abs_residual.max(initial=0.0)
+                                          - before.max_abs_residual.max(initial=0.0))}
+
+
+def rounding_text(rounding: dict[str, Any] | None) -> list[str]:
+    """One line: the peak residual of the rounded design (what ``-o`` wrote)."""
+    if not rounding:
+        return []
+    return [f'rounded as written (points {1000 * rounding["point_step_m"]:g} mm, stiffness '
+            f'{rounding["stiffness_step"]:g} N/m): peak |residual| '
+            f'{format_number(max(rounding["max_abs_residual"], default=0.0))} N m '
+            f'({rounding["peak_residual_change"]:+.3g} N m)']
+
+
+def _attachment_text(attachment: dict[str, Any]) -> str:
+    if 'point' in attachment:
+        return f'{attachment["link"]} {format_cell(list(attachment["point"]))}'
+    distance, angle = ('a', 'alpha_deg') if 'a' in attachment else ('b', 'beta_deg')
+    return (f'{attachment["link"]} {distance} {format_number(attachment[distance])} @ '
+            f'{format_number(attachment[angle])} deg')
+
+
+def build_sheet_text(sheet: dict[str, Any] | None) -> list[str]:
+    """The build sheet (``design.build_sheet``) as a table and its note."""
+    if not sheet or not sheet['springs']:
+        return []
+    rows = []
+    for item in sheet['springs']:
+        rows.append([item['name'], _attachment_text(item['proximal']),
+                     _attachment_text(item['distal']),
+                     '-' if item['stiffness'] is None else item['stiffness'],
+                     item['min_length'], item['max_length'], item['max_tension'],
+                     '-' if item['peak_residual_change_minus'] is None
+                     else item['peak_residual_change_minus'],
+                     '-' if item['peak_residual_change_plus'] is None
+                     else item['peak_residual_change_plus']])
+    tolerance = 100 * sheet['stiffness_tolerance']
+    workspace = sheet['workspace']
+    sample = (f'{workspace["configurations"]} poses every {workspace["step_deg"]} deg'
+              if workspace['method'] == 'grid' else f'{workspace["samples"]} Sobol poses')
+    return ['', 'build sheet', format_table(
+        ['spring', 'proximal (m)', 'distal (m)', 'k (N/m)', 'min l (m)', 'max l (m)',
+         'max T (N)', f'k-{tolerance:g}%: d|r|', f'k+{tolerance:g}%: d|r|'], rows),
+        f'(points in the link frames; l and T over {sample}; d|r| (N m) is the change in the '
+        f'peak |residual| {format_number(sheet["peak_residual"])} N m, any joint, with that '
+        f"spring's stiffness {tolerance:g} % lower or higher)"]
 
 
 def plot_folder(outputs: Outputs) -> Path:
@@ -199,7 +278,8 @@ def figures_text(result: dict[str, Any], residual_key: str = 'max_abs_residual')
     table = format_table(['joint', 'peak counter-torque Z (N m)', 'max |residual| (N m)'], rows)
     stderr = result.get('efficiency_index_stderr')
     spread = '' if stderr is None else f' +- {stderr:.2g} (standard error)'
-    return (f'{table}\nsum Z {sum(result["peak_counter_torque"]):.4f} N m; efficiency index '
+    return (f'{table}\nsum Z {format_number(sum(result["peak_counter_torque"]))} N m; '
+            f'efficiency index '
             f'{result["efficiency_index"]:.4f}{spread} ({result["workspace_grid"]})')
 
 

@@ -150,8 +150,11 @@ class Outputs:
     ...     outputs.commit()                                 # renamed into place
     """
 
-    def __init__(self, inputs: Iterable[str | Path], *, force: bool = False) -> None:
+    def __init__(self, inputs: Iterable[str | Path], *, force: bool = False,
+                 full_precision: bool = False) -> None:
         self.force = bool(force)
+        #: Configs written at full precision (``--exact``), not rounded for the workshop.
+        self.full_precision = bool(full_precision)
         self._inputs = tuple(dict.fromkeys(_resolve(path) for path in inputs))
         self._inodes: dict[tuple[int, int], Path] = {}
         for path in self._inputs:

@@ -193,11 +193,22 @@ def _relative(path: Path, folder: Path) -> str:
     return os.path.relpath(path, folder)
 
 
+def fixed_joint_names(robot: Robot) -> frozenset[str]:
+    """The URDF's fixed joints (Pinocchio merges them: frames of type ``FIXED_JOINT``)."""
+    import pinocchio as pin
+
+    return frozenset(frame.name for frame in robot.model.frames
+                     if frame.type == pin.FrameType.FIXED_JOINT and frame.name != 'universe')
+
+
 def check_hold(hold: Mapping[str, float], robot: Robot, *, where: str) -> None:
     """Every held joint is an actuated joint of ``robot`` (ConfigError naming ``where``)."""
     joints = {joint.name: joint for joint in robot.all_joints}
     for name in hold:
         joint = joints.get(name)
+        if joint is None and name in fixed_joint_names(robot):
+            raise ConfigError(f'{where}: {name}: is a fixed joint in the URDF (it never moves: '
+                              f'nothing to hold; movable joints: {", ".join(robot.joint_names)})')
         if joint is None:
             raise ConfigError(f'{where}: {name}: unknown joint {name!r} (joints: '
                               f'{", ".join(robot.joint_names)})')

@@ -16,8 +16,10 @@
 
 The unknowns are stiffnesses and link-frame points (``SPRING.proximal.point``,
 ``SPRING.distal.point``; ``free_length`` and ``preload`` of linear springs) of ZFL and linear
-springs. New springs come from a template (``template_springs``: ``link1:link2,link1:link4``),
-with seeded starting points: the proximal point above the first spanned joint (against gravity),
+springs. New springs come from a template (``template_springs``: ``link1:link2,link1:link4``,
+named ``s1``, ``s2``, ... or as given; each point within a bracket radius of its link origin,
+by default the longest joint-to-joint distance on the spring's path), with seeded starting
+points: the proximal point above the first spanned joint (against gravity),
 the distal point towards the centre of mass carried beyond it, since a ZFL spring's torque
 ``k z . ((D - o) x (P - o))`` then matches the gravity torque ``M abs(g) z . ((c - o) x up)``.
 
@@ -79,6 +81,7 @@ BALANCED_SHARE = 1e-7  # training peak residual / peak gravity of an exact balan
 POLISH_SHARE = 0.01  # stiffness rows' share of the fit's cost while sliding to small stiffness
 POLISH_LOSS = 1e-3  # the slide may cost this share of the fit's cost
 NO_GRAVITY = 1e-9  # a joint's peak gravity below this share of the largest is rounding
+BALL_WEIGHT = 10.0  # a point 1 % beyond its bracket radius costs as 10 % RMS residual
 
 Progress = Callable[[int, int], None]
 
@@ -103,11 +106,16 @@ def parse_template(text: str) -> list[tuple[str, str]]:
 
 @dataclass(frozen=True)
 class Template:
-    """New ZFL springs, their unknowns and the box of each point (link frame, m)."""
+    """New ZFL springs, their unknowns, the box of each point and its bracket radius.
+
+    ``point_bounds`` by coordinate key (``s1.distal.x``), ``point_radius`` by point
+    (``s1.distal``): the largest distance from the link origin (link frame, m).
+    """
 
     springs: tuple[Spring, ...]
     parameters: tuple[Parameter, ...]
     point_bounds: Mapping[str, tuple[float, float]]
+    point_radius: Mapping[str, float] = field(default_factory=dict)
 
 
 def _longest_link(problem: DesignProblem, path: Sequence[int]) -> float:
@@ -121,26 +129,51 @@ def _longest_link(problem: DesignProblem, path: Sequence[int]) -> float:
     return max([MIN_POINT_BOX] + lengths)
 
 
-def template_springs(problem: DesignProblem, text: str, *, seed: int = 0) -> Template:
+def _spring_names(taken: set[str], count: int, names: Sequence[str] | None) -> list[str]:
+    """``names`` (checked: ``count`` of them, new and distinct), else ``s1``, ``s2``, ... free."""
+    if names is not None:
+        chosen = [name.strip() for name in names]
+        if len(chosen) != count or not all(chosen):
+            raise ParameterError(f'--names: expected {count} names (one per --add-springs '
+                                 f'pair), got {len(chosen)}')
+        clash = [name for name in chosen if name in taken]
+        if clash or len(set(chosen)) != len(chosen):
+            raise ParameterError(f'--names: {", ".join(clash) or "a repeated name"} is taken '
+                                 f'(names must be new and distinct)')
+        return chosen
+    result, number = [], 1
+    while len(result) < count:
+        if f's{number}' not in taken:
+            result.append(f's{number}')
+        number += 1
+    return result
+
+
+def template_springs(problem: DesignProblem, text: str, *, seed: int = 0,
+                     names: Sequence[str] | None = None,
+                     max_bracket: float | None = None) -> Template:
     """ZFL springs between the named links with seeded starting points (module docstring).
 
-    Each point's box is ``+-B`` per coordinate about its link origin, B the longest
-    joint-to-joint distance on the spring's path (at least ``MIN_POINT_BOX``).
+    The springs are named ``names`` (default ``s1``, ``s2``, ... not taken yet). Each point is
+    at most ``R`` from its link origin: ``R = max_bracket`` if given, else the longest
+    joint-to-joint distance on the spring's path (at least ``MIN_POINT_BOX``), the arm's own
+    size. Each coordinate is bounded by ``+-R`` (``point_bounds``) and the distance by ``R``
+    (``point_radius``, which ``fit_assist`` keeps to).
     """
+    if max_bracket is not None and not (math.isfinite(max_bracket) and max_bracket > 0):
+        raise ParameterError(f'--max-bracket must be a positive length in m, got '
+                             f'{max_bracket!r}')
     robot = problem.robot
-    names = {spring.name for spring in problem.springs}
+    pairs = parse_template(text)
+    chosen_names = _spring_names({spring.name for spring in problem.springs}, len(pairs), names)
     neutral_q = np.clip(0.0, *problem.ranges().T)
     frames = robot.tree.forward(robot.full_positions(neutral_q[None, :]))
     up = -robot.gravity / max(float(np.linalg.norm(robot.gravity)), 1e-12)
     springs: list[Spring] = []
     parameters: list[Parameter] = []
     bounds: dict[str, tuple[float, float]] = {}
-    for number, (proximal_link, distal_link) in enumerate(parse_template(text)):
-        base = f's_{proximal_link}_{distal_link}'
-        name, suffix = base, 2
-        while name in names:
-            name, suffix = f'{base}_{suffix}', suffix + 1
-        names.add(name)
+    radii: dict[str, float] = {}
+    for number, ((proximal_link, distal_link), name) in enumerate(zip(pairs, chosen_names)):
         placeholder = Spring(name, ZeroFreeLength(TEMPLATE_STIFFNESS),
                              Attachment(proximal_link, point=(0.0, 0.0, 0.0)),
                              Attachment(distal_link, point=(0.0, 0.0, 0.0)))
@@ -148,7 +181,8 @@ def template_springs(problem: DesignProblem, text: str, *, seed: int = 0) -> Tem
             path = spring_path(robot, placeholder)
         except Exception as err:  # noqa: BLE001 -- a bad link pair is bad input
             raise ParameterError(f'--add-springs {proximal_link}:{distal_link}: {err}') from err
-        box = _longest_link(problem, path)
+        radius = _longest_link(problem, path) if max_bracket is None else float(max_bracket)
+        box = radius
         rng = np.random.default_rng([seed, number])
         joint = path[1]
         origin, axis = frames.origin[0, joint], frames.axis[0, joint]
@@ -167,8 +201,8 @@ def template_springs(problem: DesignProblem, text: str, *, seed: int = 0) -> Tem
         if np.linalg.norm(reach) < 1e-6:
             reach = lever
         reach /= np.linalg.norm(reach)
-        world = {'proximal': origin + 0.5 * box * lever,
-                 'distal': origin + 0.8 * box * reach}
+        world = {'proximal': origin + 0.5 * radius * lever,
+                 'distal': origin + 0.8 * radius * reach}
         points = {}
         for side, link in (('proximal', proximal_link), ('distal', distal_link)):
             body, placement = robot.link_body(link)
@@ -177,7 +211,11 @@ def template_springs(problem: DesignProblem, text: str, *, seed: int = 0) -> Tem
                                         np.array(placement.translation)[None, :])[0, 0]
             local = rotation.T @ (world[side] - link_origin)
             local = local + rng.normal(0.0, 0.05 * box, 3)
-            points[side] = tuple(float(value) for value in np.clip(local, -0.9 * box, 0.9 * box))
+            distance = float(np.linalg.norm(local))
+            if distance > 0.9 * radius:
+                local = local * (0.9 * radius / distance)
+            points[side] = tuple(float(value) for value in local)
+            radii[f'{name}.{side}'] = radius
             for axis_name in AXES:
                 bounds[f'{name}.{side}.{axis_name}'] = (-box, box)
         springs.append(replace(placeholder, proximal=Attachment(proximal_link,
@@ -186,7 +224,7 @@ def template_springs(problem: DesignProblem, text: str, *, seed: int = 0) -> Tem
         parameters.append(Parameter(name, 'stiffness'))
         parameters.extend(Parameter(name, f'{side}.{axis_name}') for side in ('proximal', 'distal')
                           for axis_name in AXES)
-    return Template(tuple(springs), tuple(parameters), bounds)
+    return Template(tuple(springs), tuple(parameters), bounds, radii)
 
 
 def assist_bounds(problem: DesignProblem, parameters: Sequence[Parameter],
@@ -392,8 +430,10 @@ class _Objective:
     """The weighted residual rows of a fit and their Jacobian (module docstring)."""
 
     def __init__(self, fit: SpringFit, parameters: Sequence[Parameter], weights: np.ndarray,
-                 regularisation: float, k_ref: float) -> None:
+                 regularisation: float, k_ref: float,
+                 balls: Sequence[tuple[np.ndarray, float]] = ()) -> None:
         self.fit = fit
+        self.balls = tuple(balls)
         self.target = fit.gravity - fit.fixed_torque
         self.columns = np.flatnonzero(fit.spanned)
         count = fit.positions.shape[0]
@@ -408,7 +448,22 @@ class _Objective:
         torque, _ = self.fit.evaluate(values, jacobian=False)
         self.evaluations += 1
         residual = (self.target - torque)[:, self.columns] * self.row_weights
-        return np.concatenate([residual.ravel(), self.regularisation * values[self.stiffness]])
+        return np.concatenate([residual.ravel(), self._ball_rows(values),
+                               self.regularisation * values[self.stiffness]])
+
+    def _ball_rows(self, values: np.ndarray) -> np.ndarray:
+        """``BALL_WEIGHT max(0, abs(p) - R) / R`` per bracketed point (0 inside its ball)."""
+        return np.array([BALL_WEIGHT * max(0.0, float(np.linalg.norm(values[index])) - radius)
+                         / radius for index, radius in self.balls])
+
+    def _ball_jacobian(self, values: np.ndarray) -> np.ndarray:
+        block = np.zeros((len(self.balls), self.parameter_count))
+        for row, (index, radius) in enumerate(self.balls):
+            point = values[index]
+            distance = float(np.linalg.norm(point))
+            if distance > radius:
+                block[row, index] = BALL_WEIGHT * point / (distance * radius)
+        return block
 
     def fit_cost(self, values: np.ndarray) -> float:
         """The squared weighted RMS residual (the rows without the stiffness rows)."""
@@ -421,7 +476,18 @@ class _Objective:
             -1, self.parameter_count)
         extra = np.zeros((self.stiffness.size, self.parameter_count))
         extra[np.arange(self.stiffness.size), self.stiffness] = self.regularisation
-        return np.vstack([block, extra])
+        return np.vstack([block, self._ball_jacobian(values), extra])
+
+    def into_balls(self, values: np.ndarray) -> tuple[np.ndarray, bool]:
+        """``values`` with each bracketed point outside its ball moved onto it (and whether)."""
+        inside = values.copy()
+        moved = False
+        for index, radius in self.balls:
+            distance = float(np.linalg.norm(inside[index]))
+            if distance > radius:
+                inside[index] *= radius * (1.0 - 1e-12) / distance
+                moved = True
+        return inside, moved
 
     def linear_stiffness(self, values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
         """Stiffnesses by bounded linear least squares at fixed points (the rest kept)."""
@@ -565,8 +631,14 @@ def fit_assist(
     progress: Progress | None = None,
     note: Callable[[str], None] | None = None,
     single_thread: bool = True,
+    point_radius: Mapping[str, float] | None = None,
 ) -> AssistResult:
     """Fit ``parameters`` of ``problem.springs`` to its gravity torque (module docstring).
+
+    ``point_radius`` bounds the distance of a point (``SPRING.proximal``, ``SPRING.distal``,
+    all three coordinates fitted) from its link origin: a penalty row
+    ``BALL_WEIGHT max(0, abs(p) - R) / R`` in the fit, then a point still outside is moved onto
+    its sphere and the stiffnesses solved again (a bracket never exceeds ``R``).
 
     ``single_thread`` limits BLAS to one thread inside the fit (the arrays are small: threads
     cost more than they give; see bench/bench_design_3d.py).
@@ -609,7 +681,8 @@ def fit_assist(
         largest = max(float(peak.max(initial=0.0)), 1e-9)
         scale = np.maximum(peak, JOINT_SCALE_FLOOR * largest)
         k_ref = largest / 0.01
-        goal = _Objective(fit, parameters, joint_weights / scale, regularisation, k_ref)
+        goal = _Objective(fit, parameters, joint_weights / scale, regularisation, k_ref,
+                          _balls(parameters, point_radius))
         initial = values_of(problem.springs, parameters)
         rng = np.random.default_rng(seed)
         best: tuple[float, np.ndarray] | None = None
@@ -647,6 +720,9 @@ def fit_assist(
             values = _smallest_stiffness(goal, values, bounds, parameters, k_ref, max_nfev)
         if objective == 'peak':
             values = _minimise_peak(goal, values, bounds)
+        values, moved = goal.into_balls(values)
+        if moved:
+            values = _inside(goal.linear_stiffness(values, bounds), bounds)
         jacobian = goal.jacobian(values)[:-goal.stiffness.size or None]
         free = _free_directions(jacobian, _x_scale(values, bounds, parameters, k_ref))
         solved = set_values(problem.springs, parameters, values)
@@ -675,6 +751,18 @@ def fit_assist(
         spring_figures=figures, added=tuple(added),
         config=None if design.config is None else design.config,
         seconds=time.monotonic() - started)
+
+
+def _balls(parameters: Sequence[Parameter], point_radius: Mapping[str, float] | None
+           ) -> list[tuple[np.ndarray, float]]:
+    """``(indices of x, y, z, R)`` of every point in ``point_radius`` fitted in full."""
+    keys = {parameter.key: index for index, parameter in enumerate(parameters)}
+    balls = []
+    for point, radius in (point_radius or {}).items():
+        index = [keys.get(f'{point}.{axis_name}') for axis_name in AXES]
+        if all(item is not None for item in index):
+            balls.append((np.array(index, dtype=np.intp), float(radius)))
+    return balls
 
 
 def _least_squares(goal: _Objective, start: np.ndarray, bounds: np.ndarray,

@@ -286,6 +286,8 @@ def _summary(config_file: str, args: argparse.Namespace, sent: int, echoes: dict
 
 
 def format_text(result: dict[str, Any]) -> str:
+    from spring_balance_ros.cli.common import format_number
+
     received = result['messages_received']
     latency = result['latency_ms']
     lines = [
@@ -305,6 +307,6 @@ def format_text(result: dict[str, Any]) -> str:
         f'{"joint":<12}{"max abs residual":>18}{"max counter-torque":>20}',
     ]
     for name in result['joint_names']:
-        lines.append(f'{name:<12}{result["max_abs_residual"][name]:>18.4f}'
-                     f'{result["max_counter_torque"][name]:>20.3f}')
+        lines.append(f'{name:<12}{format_number(result["max_abs_residual"][name]):>18}'
+                     f'{format_number(result["max_counter_torque"][name]):>20}')
     return '\n'.join(lines)

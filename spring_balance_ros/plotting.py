@@ -15,12 +15,19 @@
 """PNG figures for every tool: matplotlib's Agg canvas only (no pyplot, no global state, no GUI).
 
 matplotlib is imported when a figure is made, so that nothing else pays for it.
+
+The torque plots share one look (``joint_panels``, ``draw_torques``, ``legend_outside``): per
+joint one y-axis for the gravity, spring and residual torque, the share of the peak gravity
+torque the springs carry in the panel's title, no panel for a joint without gravity load
+(``loaded_joints``; the figure says which were left out) and the legend outside the data.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any
+from typing import Any, Sequence
+
+import numpy as np
 
 from spring_balance_ros.core.errors import OutputError
 
@@ -28,6 +35,12 @@ PANEL_WIDTH_IN = 5.0
 PANEL_HEIGHT_IN = 3.6
 PANELS_PER_ROW = 3
 DPI = 100
+#: A joint whose peak abs(g) is at most this fraction of the largest joint's has no gravity
+#: load: the torque plots leave it out (its torques are round-off, about 1e-16 N m).
+GRAVITY_LOAD_TOLERANCE = 1e-9
+GRAVITY_STYLE = {'color': 'k', 'linewidth': 2.0, 'label': 'gravity torque g'}
+SPRING_STYLE = {'color': 'C0', 'linestyle': '--', 'linewidth': 1.5, 'label': 'spring torque s'}
+RESIDUAL_STYLE = {'color': 'C3', 'linewidth': 1.5, 'label': 'residual torque r = g - s'}
 
 
 def new_figure(*, width_in: float, height_in: float, layout: str | None = None) -> Any:
@@ -72,3 +85,87 @@ def save_png(figure: Any, path: str | Path, *, dpi: float = DPI) -> Path:
     except OSError as err:
         raise OutputError(f'cannot write plot {path}: {err.strerror or err}') from err
     return path
+
+
+def loaded_joints(peak_abs_gravity: Sequence[float] | np.ndarray) -> np.ndarray:
+    """``(n,)`` bool: the joint's peak abs(g) is above ``GRAVITY_LOAD_TOLERANCE`` of the largest.
+
+    NaN peaks (nothing evaluated) count as unloaded; all False when no joint carries gravity.
+    """
+    peak = np.nan_to_num(np.abs(np.asarray(peak_abs_gravity, dtype=float)), nan=0.0)
+    largest = float(peak.max(initial=0.0))
+    return peak > GRAVITY_LOAD_TOLERANCE * largest if largest > 0.0 else np.zeros(
+        peak.shape, dtype=bool)
+
+
+def unloaded_note(names: Sequence[str]) -> str:
+    """The line naming the joints a torque plot leaves out ('' when none is)."""
+    if not names:
+        return ''
+    return (f'not drawn (no gravity load, peak |g| below {GRAVITY_LOAD_TOLERANCE:g} of the '
+            f'largest): {", ".join(names)}')
+
+
+def share_carried(gravity: np.ndarray, residual: np.ndarray) -> float:
+    """``1 - peak abs(r) / peak abs(g)`` over the samples given (NaN without gravity)."""
+    peak_gravity = float(np.nanmax(np.abs(gravity), initial=0.0))
+    if peak_gravity <= 0.0:
+        return float('nan')
+    return 1.0 - float(np.nanmax(np.abs(residual), initial=0.0)) / peak_gravity
+
+
+def carried_title(joint: str, carried: float) -> str:
+    """A torque panel's title: the joint and the share of its peak gravity torque carried."""
+    if not np.isfinite(carried):
+        return joint
+    return f'{joint}: springs carry {100.0 * carried:.1f} % of peak |g|'
+
+
+def joint_panels(count: int, *, title: str, note: str = '', columns: int = PANELS_PER_ROW,
+                 width_in: float = PANEL_WIDTH_IN, height_in: float = PANEL_HEIGHT_IN,
+                 sharex: bool = False) -> tuple[Any, list[Any]]:
+    """A constrained-layout figure of ``count`` panels (at most ``columns`` a row), titled.
+
+    ``note`` goes on a second title line (e.g. ``unloaded_note``). With ``count`` 0 the figure
+    holds the title and the note only.
+    """
+    columns = max(1, min(count, columns))
+    rows = max(1, -(-count // columns))
+    figure = new_figure(width_in=width_in * columns, height_in=height_in * rows + 0.9,
+                        layout='constrained')
+    figure.suptitle(f'{title}\n{note}' if note else title, fontsize=10)
+    if count == 0:
+        return figure, []
+    grid = figure.subplots(rows, columns, sharex=sharex, squeeze=False)
+    axes = list(grid.ravel())
+    for extra in axes[count:]:
+        extra.remove()
+    axes = axes[:count]
+    for item in axes:
+        item.grid(True, alpha=0.3)
+    return figure, axes
+
+
+def draw_torques(axis: Any, x: np.ndarray, gravity: np.ndarray, spring: np.ndarray,
+                 residual: np.ndarray) -> None:
+    """Gravity, spring and residual torque of one joint on one y-axis (``*_STYLE``)."""
+    axis.axhline(0.0, color='0.6', linewidth=0.6)
+    axis.plot(x, gravity, **GRAVITY_STYLE)
+    axis.plot(x, spring, **SPRING_STYLE)
+    axis.plot(x, residual, **RESIDUAL_STYLE)
+
+
+def legend_outside(figure: Any, axes: Sequence[Any], *, columns: int = 4) -> Any:
+    """One legend for the figure, below its panels (never over the data); returns it.
+
+    The entries are those of every panel, each label once. Needs the constrained layout
+    (``joint_panels``, ``new_figure(layout='constrained')``).
+    """
+    handles: dict[str, Any] = {}
+    for item in axes:
+        for handle, label in zip(*item.get_legend_handles_labels()):
+            handles.setdefault(label, handle)
+    if not handles:
+        return None
+    return figure.legend(list(handles.values()), list(handles), loc='outside lower center',
+                         ncols=min(columns, len(handles)), fontsize='small')

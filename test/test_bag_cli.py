@@ -33,7 +33,8 @@ SUMMARY_KEYS = {
     'inputs', 'topic', 'config', 'joints', 'messages', 'evaluated', 'skipped',
     'skipped_examples', 'complete', 'warnings', 'duration_s', 'peak_abs_gravity',
     'peak_abs_residual', 'rms_residual', 'peak_counter_torque', 'counter_torque_bound',
-    'mean_joint_efficiency', 'mean_system_efficiency', 'min_system_efficiency', 'energy',
+    'mean_joint_efficiency', 'joint_efficiency_defined',
+    'mean_system_efficiency', 'min_system_efficiency', 'energy',
     'outputs', 'failed_inputs'}
 ENERGY_KEYS = {'without_springs', 'with_springs', 'saved_fraction',
                'without_springs_per_joint', 'with_springs_per_joint', 'velocity_source'}

@@ -53,7 +53,7 @@ import numpy.typing as npt
 from spring_balance_ros.bag.markers import MarkerSchedule
 from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
 from spring_balance_ros.bag.writer import CsvWriter, OutputBag
-from spring_balance_ros.core.balance import BalanceModel, Evaluation
+from spring_balance_ros.core.balance import BalanceModel, defined_or_nan, Evaluation
 from spring_balance_ros.interface.cdr import decode_joint_states, encode_marker_array
 from spring_balance_ros.interface.markers import MarkerGeometry
 from spring_balance_ros.interface.outputs import attachments_payload, evaluation_messages
@@ -503,7 +503,9 @@ def analyse_input(
         totals = _Totals(len(joints))
         buckets = (_Buckets(len(SERIES_FIELDS) * len(joints) + 1, options.series_buckets)
                    if options.series_buckets > 0 else None)
-        csv_writer = CsvWriter(csv, joints, header=False) if csv is not None else None
+        csv_writer = (CsvWriter(csv, joints, header=False,
+                                joint_efficiency_defined=model.joint_efficiency_defined)
+                      if csv is not None else None)
         marking = output is not None and options.markers_rate_hz > 0.0
         out = (OutputBag(output, namespace=options.namespace,
                          attachments=attachments_payload(model.springs, cdr=True),
@@ -629,6 +631,9 @@ class BagSummary:
     counter_torque_bound: npt.NDArray[np.float64]
     inputs: tuple[InputSummary, ...]
     failed: tuple[FailedInput, ...] = ()
+    #: Per joint, whether a spring acts on it (``BalanceModel.joint_efficiency_defined``);
+    #: None: every joint.
+    joint_efficiency_defined: npt.NDArray[np.bool_] | None = None
 
     @property
     def messages(self) -> int:
@@ -648,7 +653,8 @@ class BagSummary:
         ``config``, ``joints``, ``messages``, ``evaluated``, ``skipped`` (count per reason),
         ``skipped_examples``, ``complete``, ``warnings``, ``duration_s``, per joint (lists in
         ``joints`` order) ``peak_abs_gravity``, ``peak_abs_residual``, ``rms_residual``,
-        ``peak_counter_torque``, ``counter_torque_bound``, ``mean_joint_efficiency``, then
+        ``peak_counter_torque``, ``counter_torque_bound``, ``mean_joint_efficiency`` (null at a
+        joint no spring acts on), ``joint_efficiency_defined``, then
         ``mean_system_efficiency``, ``min_system_efficiency``, ``energy`` and ``failed_inputs``
         (per input analysed on a cluster that failed twice: ``index``, ``path``, ``error``; such
         an input makes ``complete`` false and adds a warning).
@@ -667,6 +673,8 @@ class BagSummary:
                 np.asarray(values, dtype=float), np.nan)
 
         nothing = np.full(joints, np.nan)
+        defined = (np.ones(joints, dtype=bool) if self.joint_efficiency_defined is None
+                   else np.asarray(self.joint_efficiency_defined, dtype=bool))
         peak_gravity = stack('peak_abs_gravity', np.max) if evaluated else nothing
         peak_residual = stack('peak_abs_residual', np.max) if evaluated else nothing
         peak_counter = stack('peak_counter_torque', np.max) if evaluated else nothing
@@ -714,8 +722,9 @@ class BagSummary:
             'rms_residual': rms.tolist(),
             'peak_counter_torque': peak_counter.tolist(),
             'counter_torque_bound': np.asarray(self.counter_torque_bound).tolist(),
-            'mean_joint_efficiency': per_evaluated(
-                stack('sum_joint_efficiency', np.sum)).tolist(),
+            'mean_joint_efficiency': defined_or_nan(per_evaluated(
+                stack('sum_joint_efficiency', np.sum)), defined).tolist(),
+            'joint_efficiency_defined': defined.tolist(),
             'mean_system_efficiency': float(per_evaluated(
                 sum(item.sum_system_efficiency for item in inputs))),
             'min_system_efficiency': (min(item.min_system_efficiency for item in inputs)
@@ -753,4 +762,5 @@ def merge_summaries(
         counter_torque_bound=np.asarray(model.peak_counter_torque, dtype=np.float64),
         inputs=tuple(summaries),
         failed=tuple(failed),
+        joint_efficiency_defined=np.asarray(model.joint_efficiency_defined, dtype=bool),
     )

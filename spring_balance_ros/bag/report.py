@@ -18,14 +18,16 @@ Plots per input, over log time since the first evaluated message (each line is t
 time bucket, the band its minimum to maximum, so peaks stay visible however long the bag):
 
 ``torque.png``
-    Per joint, the gravity torque (what the actuators would hold without springs, left scale)
-    and the residual torque (what they hold with them, right scale, symmetric about 0).
+    Per joint with gravity load, on one scale: the gravity torque (what the actuators would
+    hold without springs), the spring torque and the residual torque (what they hold with
+    them); each panel's title gives the share of the peak gravity torque the springs carry.
+    Joints without gravity load (peak below 1e-9 of the largest) are named, not drawn.
 ``counter_torque.png``
-    The internal counter-torque C_u of every joint.
+    The internal counter-torque C_u, one panel per joint a spring acts on.
 ``joint_efficiency.png``
-    The joint efficiencies.
+    The joint efficiencies, one panel per joint a spring acts on (elsewhere it is undefined).
 ``system_efficiency.png``
-    The system efficiency.
+    The system efficiency and its mean over the recording.
 
 With several inputs the file names get an ``input<k>_`` prefix (k as in ``inputs`` of the
 summary). matplotlib is imported only when plotting.
@@ -43,14 +45,18 @@ import numpy as np
 from spring_balance_ros.bag.analysis import Series
 from spring_balance_ros.core.errors import OutputError
 from spring_balance_ros.jsonable import json_safe
-from spring_balance_ros.plotting import new_figure, save_png
+from spring_balance_ros.plotting import (
+    carried_title, GRAVITY_STYLE, legend_outside, loaded_joints, new_figure, RESIDUAL_STYLE,
+    save_png, SPRING_STYLE, unloaded_note)
 
 __all__ = [
     'PLOT_NAMES',
     'SUMMARY_NAME',
     'make_directory',
+    'figures',
     'plot_inputs',
     'plot_series',
+    'save',
     'write_summary',
 ]
 
@@ -83,13 +89,28 @@ def write_summary(directory: str | Path, summary: Mapping[str, Any]) -> Path:
     return path
 
 
-def _band(axes: Any, series: Series, column: str, label: str, color: str) -> None:
+def _band(axes: Any, series: Series, column: str, label: str, color: str, *,
+          linewidth: float = 1.0) -> None:
     k = series.column(column)
     t = series.time_s
     if series.width > 1:
         axes.fill_between(t, series.minimum[:, k], series.maximum[:, k], color=color, alpha=0.2,
                           linewidth=0)
-    axes.plot(t, series.mean[:, k], color=color, linewidth=1.0, label=label)
+    axes.plot(t, series.mean[:, k], color=color, linewidth=linewidth, label=label)
+
+
+def _peak(series: Series, column: str) -> float:
+    """Largest abs value of ``column`` over the bucket extremes (0 when all NaN)."""
+    k = series.column(column)
+    return float(np.nanmax(np.abs(np.concatenate([series.minimum[:, k], series.maximum[:, k]])),
+                           initial=0.0))
+
+
+def _joint_column(figure: Any, count: int) -> list[Any]:
+    axes = list(figure.subplots(count, 1, sharex=True, squeeze=False)[:, 0]) if count else []
+    for axis in axes:
+        axis.grid(alpha=0.3)
+    return axes
 
 
 def plot_series(
@@ -99,6 +120,8 @@ def plot_series(
     *,
     prefix: str = '',
     title: str = '',
+    joint_efficiency_defined: Sequence[bool] | None = None,
+    system_efficiency_mean: float | None = None,
 ) -> list[Path]:
     """Draw the four plots of one input into ``directory`` and return their paths.
 
@@ -114,63 +137,107 @@ def plot_series(
         Put before each file name (``input0_`` ...).
     title : str
         Shown above each figure (the input's name).
+    joint_efficiency_defined : sequence of bool, optional
+        Per joint, whether a spring acts on it (``BalanceModel.joint_efficiency_defined``):
+        the counter-torque and joint efficiency plots draw only those (default: every joint).
+    system_efficiency_mean : float, optional
+        The input's mean system efficiency over its messages, drawn as a line (default: the
+        mean of the buckets' means).
     """
-    folder = make_directory(directory)
-    colors = [f'C{k % 10}' for k in range(len(joint_names))]
+    return [save(figure, name, directory, prefix, title) for name, figure in figures(
+        series, joint_names, joint_efficiency_defined=joint_efficiency_defined,
+        system_efficiency_mean=system_efficiency_mean).items()]
+
+
+def save(figure: Any, name: str, directory: str | Path, prefix: str, title: str) -> Path:
+    """Title ``figure`` (its name, then the input's) and write ``<prefix><name>.png``."""
     suffix = f' -- {title}' if title else ''
-    written = []
+    existing = figure.get_suptitle()
+    heading = f'{name.replace("_", " ")}{suffix}'
+    figure.suptitle(f'{heading}\n{existing}' if existing else heading, fontsize=10)
+    return save_png(figure, make_directory(directory) / f'{prefix}{name}.png', dpi=_DPI)
 
-    def save(figure: Any, name: str) -> None:
-        figure.suptitle(f'{name.replace("_", " ")}{suffix}', fontsize=10)
-        written.append(save_png(figure, folder / f'{prefix}{name}.png', dpi=_DPI))
 
-    joints = len(joint_names)
-    figure = new_figure(width_in=9, height_in=1.0 + 1.9 * joints, layout='constrained')
-    axes = figure.subplots(joints, 1, sharex=True, squeeze=False)[:, 0]
-    for axis, joint in zip(axes, joint_names, strict=True):
-        _band(axis, series, f'gravity_torque.{joint}', 'gravity torque (no springs)', 'C0')
+def figures(
+    series: Series,
+    joint_names: Sequence[str],
+    *,
+    joint_efficiency_defined: Sequence[bool] | None = None,
+    system_efficiency_mean: float | None = None,
+) -> dict[str, Any]:
+    """The four figures of one input, by name of :data:`PLOT_NAMES` (not yet written).
+
+    ``torque``: per joint with gravity load (``loaded_joints``), the gravity torque, the spring
+    torque s = g - r (bucket means) and the residual torque on one y-axis, titled with the
+    share of the peak gravity torque carried, 1 - peak abs(r) / peak abs(g); the joints left
+    out are named in the figure's title. ``counter_torque`` and ``joint_efficiency``: one
+    panel per joint a spring acts on. ``system_efficiency``: with its mean. Every legend is
+    below the panels.
+    """
+    defined = (np.ones(len(joint_names), dtype=bool) if joint_efficiency_defined is None
+               else np.asarray(joint_efficiency_defined, dtype=bool))
+    result = {}
+    peaks = [_peak(series, f'gravity_torque.{joint}') for joint in joint_names]
+    loaded = loaded_joints(peaks)
+    shown = [joint for joint, keep in zip(joint_names, loaded, strict=True) if keep]
+    figure = new_figure(width_in=9, height_in=1.3 + 1.9 * max(len(shown), 1),
+                        layout='constrained')
+    figure.suptitle(unloaded_note([joint for joint, keep in zip(joint_names, loaded)
+                                   if not keep]))
+    axes = _joint_column(figure, len(shown))
+    for axis, joint in zip(axes, shown):
+        gravity, residual = f'gravity_torque.{joint}', f'residual_torque.{joint}'
         axis.axhline(0.0, color='0.6', linewidth=0.6)
-        axis.set_ylabel(f'{joint}\ngravity [N m]', color='C0')
-        axis.grid(alpha=0.3)
-        # the residual is often orders of magnitude smaller: its own scale, on the right
-        right = axis.twinx()
-        _band(right, series, f'residual_torque.{joint}', 'residual torque (with springs)',
-              'C3')
-        right.set_ylabel('residual [N m]', color='C3')
-        limit = float(np.nanmax(np.abs(series.maximum[:, series.column(
-            f'residual_torque.{joint}')]), initial=0.0))
-        limit = max(limit, float(np.nanmax(np.abs(series.minimum[:, series.column(
-            f'residual_torque.{joint}')]), initial=0.0)))
-        if limit > 0.0:
-            right.set_ylim(-1.1 * limit, 1.1 * limit)
-        if joint == joint_names[0]:
-            handles = axis.get_legend_handles_labels()
-            extra = right.get_legend_handles_labels()
-            axis.legend(handles[0] + extra[0], handles[1] + extra[1], loc='upper right',
-                        fontsize=8)
-    axes[-1].set_xlabel('time [s]')
-    save(figure, 'torque')
+        _band(axis, series, gravity, GRAVITY_STYLE['label'], GRAVITY_STYLE['color'],
+              linewidth=1.5)
+        axis.plot(series.time_s, series.mean[:, series.column(gravity)]
+                  - series.mean[:, series.column(residual)], **SPRING_STYLE)
+        _band(axis, series, residual, RESIDUAL_STYLE['label'], RESIDUAL_STYLE['color'])
+        peak = _peak(series, gravity)
+        carried = 1.0 - _peak(series, residual) / peak if peak > 0.0 else float('nan')
+        axis.set_title(carried_title(joint, carried), fontsize=9)
+        axis.set_ylabel('torque [N m]')
+    if axes:
+        axes[-1].set_xlabel('time [s]')
+        legend_outside(figure, axes[:1], columns=3)
+    result['torque'] = figure
 
-    for name, ylabel in (('counter_torque', 'counter-torque [N m]'),
-                         ('joint_efficiency', 'joint efficiency')):
-        figure = new_figure(width_in=9, height_in=3.6, layout='constrained')
-        axis = figure.subplots()
-        for joint, color in zip(joint_names, colors, strict=True):
-            _band(axis, series, f'{name}.{joint}', joint, color)
-        axis.set_xlabel('time [s]')
-        axis.set_ylabel(ylabel)
-        axis.grid(alpha=0.3)
-        axis.legend(loc='upper right', fontsize=8)
-        save(figure, name)
+    acted = [joint for joint, keep in zip(joint_names, defined, strict=True) if keep]
+    note = '' if len(acted) == len(joint_names) else (
+        'no spring acts on (no counter-torque, efficiency undefined): '
+        + ', '.join(joint for joint, keep in zip(joint_names, defined) if not keep))
+    for name, ylabel in (('counter_torque', 'C [N m]'), ('joint_efficiency', 'efficiency')):
+        figure = new_figure(width_in=9, height_in=1.3 + 1.6 * max(len(acted), 1),
+                            layout='constrained')
+        figure.suptitle(note)
+        axes = _joint_column(figure, len(acted))
+        for axis, joint in zip(axes, acted):
+            _band(axis, series, f'{name}.{joint}', joint, 'C3' if name == 'counter_torque'
+                  else 'C2')
+            axis.set_title(joint, fontsize=9)
+            axis.set_ylabel(ylabel)
+            if name == 'joint_efficiency':
+                axis.set_ylim(0.48, 1.02)  # (B + C / 2) / (B + C) is in [0.5, 1]
+        if axes:
+            axes[-1].set_xlabel('time [s]')
+        result[name] = figure
 
-    figure = new_figure(width_in=9, height_in=3.2, layout='constrained')
+    figure = new_figure(width_in=9, height_in=3.4, layout='constrained')
     axis = figure.subplots()
-    _band(axis, series, 'system_efficiency', 'system efficiency', 'C2')
+    _band(axis, series, 'system_efficiency', 'system efficiency (bucket mean, min to max)',
+          'C2')
+    k = series.column('system_efficiency')
+    mean = (float(np.nanmean(series.mean[:, k])) if system_efficiency_mean is None
+            else float(system_efficiency_mean))
+    if np.isfinite(mean):
+        axis.axhline(mean, color='k', linestyle='--', linewidth=1.0,
+                     label=f'mean over the recording {mean:.4f}')
     axis.set_xlabel('time [s]')
     axis.set_ylabel('system efficiency')
     axis.grid(alpha=0.3)
-    save(figure, 'system_efficiency')
-    return written
+    legend_outside(figure, [axis], columns=2)
+    result['system_efficiency'] = figure
+    return result
 
 
 def plot_inputs(
@@ -178,13 +245,23 @@ def plot_inputs(
     series: Sequence[Series | None],
     names: Sequence[str],
     joint_names: Sequence[str],
+    *,
+    joint_efficiency_defined: Sequence[bool] | None = None,
+    system_efficiency_means: Sequence[float | None] | None = None,
 ) -> list[Path]:
-    """Draw the plots of every input that has evaluated messages; return the paths."""
+    """Draw the plots of every input that has evaluated messages; return the paths.
+
+    ``joint_efficiency_defined`` and ``system_efficiency_means`` (one per input) are as in
+    :func:`plot_series`.
+    """
     written: list[Path] = []
     several = len(series) > 1
-    for k, (item, name) in enumerate(zip(series, names, strict=True)):
+    means = system_efficiency_means or [None] * len(series)
+    for k, (item, name, mean) in enumerate(zip(series, names, means, strict=True)):
         if item is None or item.time_s.size == 0:
             continue
         written += plot_series(directory, item, joint_names,
-                               prefix=f'input{k}_' if several else '', title=name)
+                               prefix=f'input{k}_' if several else '', title=name,
+                               joint_efficiency_defined=joint_efficiency_defined,
+                               system_efficiency_mean=mean)
     return written

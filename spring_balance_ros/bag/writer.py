@@ -345,7 +345,8 @@ class CsvWriter:
     Columns: ``input`` (index of the input), ``log_time_ns``, ``stamp_sec``,
     ``stamp_nanosec``, then ``<field>.<joint>`` for each of :data:`CSV_FIELDS` and joint, then
     ``system_efficiency``. Integers as ``str`` writes them, floats as ``repr`` does (the shortest
-    text that reads back as the same double), a chunk at a time (:func:`format_rows`).
+    text that reads back as the same double), a chunk at a time (:func:`format_rows`). The
+    ``joint_efficiency`` cell of a joint no spring acts on is empty.
 
     Parameters
     ----------
@@ -355,14 +356,26 @@ class CsvWriter:
         The model joints.
     header : bool
         Write the header line first.
+    joint_efficiency_defined : sequence of bool, optional
+        Per joint, whether a spring acts on it (``BalanceModel.joint_efficiency_defined``);
+        where not, its ``joint_efficiency`` cells are empty. Default: every joint.
     """
 
-    def __init__(self, stream: TextIO, joint_names: Sequence[str], *, header: bool = True
-                 ) -> None:
+    def __init__(self, stream: TextIO, joint_names: Sequence[str], *, header: bool = True,
+                 joint_efficiency_defined: Sequence[bool] | None = None) -> None:
         self.stream = stream
         self.joint_names = tuple(joint_names)
+        self._blank = self._blank_columns(joint_efficiency_defined)
         if header:
             stream.write(','.join(self.header(self.joint_names)) + '\n')
+
+    def _blank_columns(self, defined: Sequence[bool] | None) -> np.ndarray:
+        """Float columns written empty: ``joint_efficiency`` of the joints no spring acts on."""
+        if defined is None:
+            return np.zeros(0, dtype=np.intp)
+        joints = len(self.joint_names)
+        first = CSV_FIELDS.index('joint_efficiency') * joints
+        return first + np.flatnonzero(~np.asarray(defined, dtype=bool))
 
     @staticmethod
     def header(joint_names: Sequence[str]) -> list[str]:
@@ -386,4 +399,19 @@ class CsvWriter:
         floats = np.column_stack([getattr(evaluation, _EVALUATION_FIELD.get(field, field))
                                   for field in CSV_FIELDS]
                                  + [evaluation.system_efficiency])
+        if self._blank.size:
+            lines = format_rows(integers, np.delete(floats, self._blank, axis=1))
+            self.stream.write(_with_blank_cells(lines, integers.shape[1] + self._blank))
+            return
         self.stream.write(format_rows(integers, floats))
+
+
+def _with_blank_cells(lines: str, columns: np.ndarray) -> str:
+    """``lines`` of CSV with an empty cell inserted at each of ``columns`` (final indices)."""
+    rows = []
+    for line in lines.splitlines():
+        cells = line.split(',')
+        for column in columns.tolist():
+            cells.insert(column, '')
+        rows.append(','.join(cells) + '\n')
+    return ''.join(rows)

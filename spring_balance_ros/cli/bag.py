@@ -255,8 +255,12 @@ def _analyse(args: argparse.Namespace, inputs: list[str], infos: list[Any],
     if scheduler is not None:
         result['scheduler'] = scheduler.describe()
     if report is not None:
-        plots = plot_inputs(report, [item.series for item in results],
-                            [item.summary.path for item in results], summary.joints)
+        plots = plot_inputs(
+            report, [item.series for item in results], [item.summary.path for item in results],
+            summary.joints, joint_efficiency_defined=summary.joint_efficiency_defined,
+            system_efficiency_means=[
+                item.summary.sum_system_efficiency / item.summary.evaluated
+                if item.summary.evaluated else None for item in results])
         result['outputs']['report'] = {
             'summary': outputs.final(report / SUMMARY_NAME),
             'plots': [outputs.final(path) for path in plots],
@@ -267,6 +271,14 @@ def _analyse(args: argparse.Namespace, inputs: list[str], infos: list[Any],
 
 def _number(value: float | None) -> float:
     return float('nan') if value is None else float(value)
+
+
+def _efficiency(result: dict[str, Any], joint: int) -> float | str:
+    """A joint's mean efficiency; "-" where no spring acts on the joint."""
+    defined = result.get('joint_efficiency_defined')
+    if defined is not None and not defined[joint]:
+        return '-'
+    return _number(result['mean_joint_efficiency'][joint])
 
 
 def format_text(result: dict[str, Any]) -> str:
@@ -283,7 +295,7 @@ def format_text(result: dict[str, Any]) -> str:
             [joint, _number(result['peak_abs_gravity'][k]),
              _number(result['peak_abs_residual'][k]), _number(result['rms_residual'][k]),
              _number(result['peak_counter_torque'][k]),
-             _number(result['mean_joint_efficiency'][k])]
+             _efficiency(result, k)]
             for k, joint in enumerate(result['joints'])]
         lines += ['', format_table(
             ['joint', 'peak |g|', 'peak |r|', 'rms r', 'peak C', 'mean eff'], rows)]

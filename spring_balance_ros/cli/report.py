@@ -32,6 +32,7 @@ from spring_balance_ros.cli.design_common import (
     add_workspace_options, check_workspace_options, command_outputs, torque_plot)
 from spring_balance_ros.cli.output_paths import add_force_option, Outputs
 from spring_balance_ros.cli.progress import ProgressBar
+from spring_balance_ros.core.balance import defined_or_nan
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.core.model_checks import FINITE_FIELDS
 from spring_balance_ros.core.workspace import summarise_workspace
@@ -108,6 +109,7 @@ def _report(args: argparse.Namespace, config: Any, outputs: Outputs) -> dict[str
             'com': list(config.payload.com)},
         'springs': [spring.to_dict() for spring in model.springs],
         'peak_counter_torque': model.peak_counter_torque.tolist(),
+        'joint_efficiency_defined': model.joint_efficiency_defined.tolist(),
         'split_ground': list(model.split_ground_links),
         'split_excluded': dict(model.split_excluded),
         'spring_efficiency_undefined': model.spring_efficiency_reasons,
@@ -141,7 +143,8 @@ def _report(args: argparse.Namespace, config: Any, outputs: Outputs) -> dict[str
             'residual_torque': evaluation.residual_torque.tolist(),
             'balancing_torque': evaluation.balancing_torque.tolist(),
             'counter_torque': evaluation.counter_torque.tolist(),
-            'joint_efficiency': evaluation.joint_efficiency.tolist(),
+            'joint_efficiency': _finite_or_none(defined_or_nan(
+                evaluation.joint_efficiency, model.joint_efficiency_defined)),
             'system_efficiency': float(evaluation.system_efficiency),
             'spring_efficiency': _finite_or_none(evaluation.spring_efficiency),
             'spring_length': evaluation.spring_length.tolist(),
@@ -186,7 +189,8 @@ def format_text(result: dict[str, Any]) -> str:
                                          result['spring_torque'], result['residual_torque'],
                                          result['counter_torque'],
                                          result['joint_efficiency'])):
-            row.extend(values)
+            row.extend(values[:-1])
+            row.append('-' if values[-1] is None else values[-1])  # no spring acts on it
     lines.append(format_table(header, rows))
     lines.append('')
     if swept:

@@ -83,6 +83,8 @@ class Evaluation:
     joint_efficiency
         (B_u + C_u / 2) / (B_u + C_u), B_u the sum of magnitudes of the ground terms; 1 where
         B_u + C_u is zero (below ``EFFICIENCY_ZERO_TOLERANCE`` of the model's torque scale).
+        At a joint no pair of the split acts on it is 1 at every pose and means nothing:
+        ``BalanceModel.joint_efficiency_defined`` says where it does (``defined_or_nan``).
     system_efficiency
         (X + M / 2) / (X + M) from the ground (X) and moving-moving (M) pseudo-stiffnesses; 1
         where X + M is zero (likewise, relative to the pseudo-stiffness scale).
@@ -174,6 +176,7 @@ class BalanceModel:
                                neutral.origin[0], self.options.link_lengths, ground)
         self.link_length_by_body = lengths
         self.plan: SplitPlan = build_split_plan(robot, self.resolved, lengths, ground)
+        self.joint_efficiency_defined = self._joint_efficiency_defined()
         self._prepare_arrays()
         self.peak_counter_torque = self._peak_counter_torque()
 
@@ -213,6 +216,17 @@ class BalanceModel:
         return reasons
 
     # -- set-up ---------------------------------------------------------------------------------
+
+    def _joint_efficiency_defined(self) -> np.ndarray:
+        """``(n,)`` bool: some pair of the split acts on the actuated joint.
+
+        The split's pairs span model joints (``SplitPlan.pair_span``, identically zero entries
+        left out); an actuated joint u is acted on when a spanned model joint moves with it
+        (its mimic column, G[:, u], is not zero). Elsewhere B_u = C_u = 0 at every pose: no
+        zero-free-length spring acts on u, and its joint efficiency is undefined.
+        """
+        spanned = np.abs(self.plan.pair_span).sum(axis=0)
+        return (spanned @ np.abs(self.robot.mimic_matrix)) > 0.0
 
     def _prepare_arrays(self) -> None:
         """Everything constant in an evaluation: the polynomial terms and the sums over them.
@@ -653,6 +667,15 @@ class BalanceModel:
         for index, item in enumerate(self.resolved):
             elastic += item.spring.law.energy(length[:, index])
         return gravitational, elastic
+
+
+def defined_or_nan(values: np.ndarray, defined: np.ndarray) -> np.ndarray:
+    """``values`` (joint efficiencies, ``(..., n)``) with NaN where ``defined`` is False.
+
+    What an output shows where no spring acts on a joint: null in JSON, "-" in a table, an
+    empty CSV cell, no line in a plot (``BalanceModel.joint_efficiency_defined``).
+    """
+    return np.where(np.asarray(defined, dtype=bool), np.asarray(values, dtype=float), np.nan)
 
 
 class SpringColumns(NamedTuple):

@@ -31,11 +31,11 @@ from spring_balance_ros.balancers.errors import BalancerError
 from spring_balance_ros.balancers.optimise import mean_error_grid, PivotOptimum
 from spring_balance_ros.balancers.pivot import PivotBalancer, PivotEvaluation, PivotGeometry
 from spring_balance_ros.balancers.structures import ArmParameters, TABLE_1
-from spring_balance_ros.plotting import new_figure, save_png
+from spring_balance_ros.plotting import legend_outside, new_figure, save_png
 
 
 def _figure(title: str, xlabel: str, ylabel: str) -> tuple[Any, Any]:
-    figure = new_figure(width_in=7.0, height_in=4.5)
+    figure = new_figure(width_in=7.0, height_in=4.5, layout='constrained')
     axes = figure.add_subplot(1, 1, 1)
     axes.set_title(title)
     axes.set_xlabel(xlabel)
@@ -57,7 +57,7 @@ def plot_error_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray]], path:
     for label, (theta, error) in curves.items():
         axes.plot(*_sorted_curve(theta, error), label=label)
     axes.axhline(0.0, color='black', linewidth=0.8)
-    axes.legend(fontsize='small')
+    legend_outside(figure, [axes], columns=2)
     return save_png(figure, path)
 
 
@@ -69,7 +69,7 @@ def plot_torque_curves(curves: Mapping[str, tuple[np.ndarray, np.ndarray]],
     for label, (theta, torque) in curves.items():
         axes.plot(*_sorted_curve(theta, torque), label=label)
     axes.plot(*_sorted_curve(*gravity), 'k:', linewidth=2.0, label='gravity torque C')
-    axes.legend(fontsize='small')
+    legend_outside(figure, [axes], columns=2)
     return save_png(figure, path)
 
 
@@ -80,7 +80,7 @@ def plot_mean_error(x: np.ndarray, series: Mapping[str, np.ndarray], path: Path,
     for label, values in series.items():
         values = np.asarray(values, dtype=float)
         axes.plot(x, np.where(np.isfinite(values), values, np.nan), marker='.', label=label)
-    axes.legend(fontsize='small')
+    legend_outside(figure, [axes], columns=2)
     return save_png(figure, path)
 
 
@@ -97,7 +97,7 @@ def plot_error_map(angles_deg: np.ndarray, ratios: np.ndarray, grid: np.ndarray,
     figure.colorbar(contour, ax=axes, label='e_C%mean (%)')
     if best is not None:
         axes.plot(best[0], best[1], 'r*', markersize=14, label='optimum')
-        axes.legend(fontsize='small')
+        legend_outside(figure, [axes], columns=2)
     return save_png(figure, path)
 
 
@@ -215,7 +215,7 @@ def paper_figures(directory: Path, *, arm: ArmParameters = TABLE_1,
             evaluation = balancer.evaluate(theta2)
             line, = axes.plot(phi, evaluation.spring_torque, label=f'theta1 = {theta1:g} deg')
             axes.plot(phi, evaluation.gravity_torque, ':', color=line.get_color())
-        axes.legend(fontsize='small')
+        legend_outside(figure, [axes], columns=2)
         out[f'fig{number}'] = save_png(figure, directory / f'fig{number}_link2_{spring}.png')
         grid = mean_error_grid(crank=arm.b2, cmax=arm.cmax2, theta=theta2_grid,
                                angles_deg=pivot_angles, ratios=ratios, spring=spring)

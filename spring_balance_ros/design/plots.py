@@ -14,9 +14,9 @@
 
 """PNG plots of designs, drawn from the sweeps of ``design.sweeps``.
 
-``plot_torque_sweep``        Jhuang et al. 2023, Fig. 5: per joint, gravity torque, the
-                             gravity-balancing spring torque and the internal counter-torque
-                             along a joint sweep
+``plot_torque_sweep``        Jhuang et al. 2023, Fig. 5: per joint with gravity load, the
+                             gravity, spring and residual torque on one axis, the internal
+                             torque and the counter-torque along a joint sweep
 ``plot_parameter_sweeps``    Juang et al. 2022, Fig. 7: efficiency index against attachment
                              ratio (a) and against stiffness (b)
 ``plot_payload_sweep``       Juang et al. 2022, Fig. 8: efficiency index against payload / link
@@ -31,33 +31,53 @@ display). Every function returns the path it wrote; a path that cannot be writte
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from spring_balance_ros.design.optimise import ParetoResult
 from spring_balance_ros.design.sweeps import ParameterSweep, PayloadSweep, TorqueSweep
-from spring_balance_ros.plotting import panels, save_png
+from spring_balance_ros.plotting import (
+    carried_title, draw_torques, joint_panels, legend_outside, loaded_joints, save_png,
+    share_carried, unloaded_note)
+
+
+def torque_sweep_figure(sweep: TorqueSweep, *, title: str = '') -> tuple[Any, list[str]]:
+    """One panel per joint with gravity load: g, s, r = g - s, the internal torque and C.
+
+    One y-axis a panel; its title gives the share of the peak gravity torque carried along the
+    sweep, 1 - peak abs(r) / peak abs(g). Joints without gravity load (``loaded_joints``) are
+    left out and named in the figure's title; the legend is below the panels. Returns the
+    figure and the names of the joints drawn.
+    """
+    evaluation = sweep.evaluation
+    names = sweep.joint_names
+    loaded = loaded_joints(np.abs(evaluation.gravity_torque).max(axis=0, initial=0.0))
+    shown = [column for column in range(len(names)) if loaded[column]]
+    figure, axes = joint_panels(len(shown), title=title or (
+        'Gravity, spring and residual torque, internal and counter-torque'),
+        note=unloaded_note([names[column] for column in range(len(names))
+                            if not loaded[column]]))
+    for item, column in zip(axes, shown):
+        x, label = sweep.joint_axis(column)
+        gravity = evaluation.gravity_torque[:, column]
+        residual = evaluation.residual_torque[:, column]
+        item.plot(x, evaluation.counter_torque[:, column], color='C1', linestyle=':',
+                  label='counter-torque C')
+        item.plot(x, evaluation.internal_torque[:, column], color='0.55', linestyle='-.',
+                  linewidth=1.0, label='internal torque (moving-moving pairs)')
+        draw_torques(item, x, gravity, evaluation.spring_torque[:, column], residual)
+        item.set_title(carried_title(names[column], share_carried(gravity, residual)),
+                       fontsize=9)
+        item.set_xlabel(label, fontsize=8)
+        item.set_ylabel('torque (N m)')
+    legend_outside(figure, axes[:1], columns=5)
+    return figure, [names[column] for column in shown]
 
 
 def plot_torque_sweep(sweep: TorqueSweep, path: Path, *, title: str = '') -> Path:
-    """One panel per joint: g, the balancing spring torque, the internal torque and C."""
-    evaluation = sweep.evaluation
-    figure, axes = panels(len(sweep.joint_names), title=title or (
-        'Gravity torque, gravity-balancing spring torque and internal counter-torque'))
-    x = sweep.abscissa
-    for column, (item, joint) in enumerate(zip(axes, sweep.joint_names)):
-        item.plot(x, evaluation.gravity_torque[:, column], 'k-', linewidth=2.0,
-                  label='gravity torque g')
-        item.plot(x, evaluation.balancing_torque[:, column], 'C0--', linewidth=1.5,
-                  label='gravity-balancing spring torque')
-        item.plot(x, evaluation.internal_torque[:, column], 'C3-', label='internal torque')
-        item.plot(x, evaluation.counter_torque[:, column], 'C3:', label='counter-torque C')
-        item.set_title(joint)
-        item.set_xlabel(sweep.abscissa_label if sweep.path != 'diagonal'
-                        else 'fraction along the workspace diagonal')
-        item.set_ylabel('torque (N m)')
-    axes[0].legend(fontsize='small')
+    """Write ``torque_sweep_figure`` (Jhuang et al. 2023, Fig. 5, with the residual) to PNG."""
+    figure, _ = torque_sweep_figure(sweep, title=title)
     return save_png(figure, path)
 
 
@@ -69,29 +89,32 @@ def plot_parameter_sweeps(sweeps: Sequence[ParameterSweep], directory: Path) -> 
     """
     directory = Path(directory)
     paths = []
-    figure, (axes,) = panels(1, title='Efficiency index against the attachment (balance kept)')
+    figure, (axes,) = joint_panels(
+        1, title='Efficiency index against the attachment (balance kept)')
     for sweep in sweeps:
         x = sweep.values if sweep.attachment_ratio is None else sweep.attachment_ratio
         axes.plot(x, sweep.efficiency_index, 'o-', markersize=3, label=sweep.parameter.key)
     axes.set_xlabel('attachment ratio A = a / r (other parameters: their value)')
     axes.set_ylabel('efficiency index')
-    axes.legend(fontsize='small')
+    legend_outside(figure, [axes], columns=2)
     paths.append(save_png(figure, directory / 'efficiency_vs_attachment.png'))
-    figure, (axes,) = panels(1, title='Efficiency index against stiffness (balance kept)')
+    figure, (axes,) = joint_panels(
+        1, title='Efficiency index against stiffness (balance kept)')
     for sweep in sweeps:
         if np.any(np.isfinite(sweep.stiffness)):
             axes.plot(sweep.stiffness, sweep.efficiency_index, 'o-', markersize=3,
                       label=f'{sweep.parameter.spring}.stiffness ({sweep.parameter.key} swept)')
     axes.set_xlabel('stiffness k (N/m)')
     axes.set_ylabel('efficiency index')
-    axes.legend(fontsize='small')
+    legend_outside(figure, [axes], columns=2)
     paths.append(save_png(figure, directory / 'efficiency_vs_stiffness.png'))
     return paths
 
 
 def plot_payload_sweep(sweeps: Sequence[PayloadSweep], path: Path) -> Path:
     """Fig. 8: efficiency index against payload / (mass of the payload link), one line a mode."""
-    figure, (axes,) = panels(1, title='Efficiency index against payload (balanced at each)')
+    figure, (axes,) = joint_panels(
+        1, title='Efficiency index against payload (balanced at each)')
     for sweep in sweeps:
         unit = sweep.link_mass if sweep.link_mass > 0 else 1.0
         label = ('attachments re-tuned, stiffness fixed' if sweep.adjust == 'attachments'
@@ -101,14 +124,14 @@ def plot_payload_sweep(sweeps: Sequence[PayloadSweep], path: Path) -> Path:
     axes.set_xlabel(f'payload / mass of {link}' if sweeps and sweeps[0].link_mass > 0
                     else 'payload (kg)')
     axes.set_ylabel('efficiency index')
-    axes.legend(fontsize='small')
+    legend_outside(figure, [axes], columns=2)
     return save_png(figure, path)
 
 
 def plot_pareto(result: ParetoResult, path: Path) -> Path:
     """Every balanced design evaluated (grey) and the non-dominated front (red)."""
     first, second = result.objectives
-    figure, (axes,) = panels(1, title=f'Pareto front: {first.name} against {second.name}')
+    figure, (axes,) = joint_panels(1, title=f'Pareto front: {first.name} against {second.name}')
     samples = result.sample_objectives
     if samples.size:
         axes.plot(samples[:, 0], samples[:, 1], '.', color='0.6', label='balanced designs')
@@ -116,5 +139,5 @@ def plot_pareto(result: ParetoResult, path: Path) -> Path:
     axes.plot(front[:, 0], front[:, 1], 'o-', color='C3', label='Pareto front')
     axes.set_xlabel(f'{first.name} ({first.unit})' if first.unit else first.name)
     axes.set_ylabel(f'{second.name} ({second.unit})' if second.unit else second.name)
-    axes.legend(fontsize='small')
+    legend_outside(figure, [axes], columns=2)
     return save_png(figure, path)

@@ -76,16 +76,38 @@ class TorqueSweep:
     evaluation
         The core's batch evaluation along the path (``gravity_torque``, ``balancing_torque``,
         ``internal_torque``, ``counter_torque``, ...).
+    prismatic
+        Per joint, whether it is prismatic (its position in m, not deg); empty: none is.
     """
 
     path: str
     abscissa: np.ndarray
     abscissa_label: str
     evaluation: Evaluation
+    prismatic: tuple[bool, ...] = ()
 
     @property
     def joint_names(self) -> tuple[str, ...]:
         return self.evaluation.joint_names
+
+    def joint_axis(self, column: int) -> tuple[np.ndarray, str]:
+        """What a panel of joint ``column`` is drawn against, and its label.
+
+        A one-joint sweep: that joint's angle (deg) or position (m) in every panel. Along the
+        diagonal every joint moves linearly from its lower to its upper limit, so the panel of
+        joint ``column`` has that joint's own angle on its x axis; a joint that does not move
+        (a zero range) gets the fraction of the way along the diagonal.
+        """
+        if self.path != DIAGONAL:
+            return self.abscissa, self.abscissa_label
+        values = self.evaluation.positions[:, column]
+        if values.size < 2 or values[-1] == values[0]:
+            return self.abscissa, 'fraction along the workspace diagonal'
+        joint = self.joint_names[column]
+        prismatic = bool(self.prismatic) and self.prismatic[column]
+        unit = 'm' if prismatic else 'deg'
+        return (values if prismatic else np.degrees(values),
+                f'{joint} ({unit}; all joints along the workspace diagonal)')
 
 
 def torque_sweep(problem: DesignProblem, springs: Sequence[Spring] | None = None, *,
@@ -103,11 +125,12 @@ def torque_sweep(problem: DesignProblem, springs: Sequence[Spring] | None = None
     ranges = problem.ranges()
     low, high = ranges[:, 0], ranges[:, 1]
     fraction = np.linspace(0.0, 1.0, points)
+    kinds = tuple(item.kind == 'prismatic' for item in model.robot.actuated_joints)
     if joint is None or joint == DIAGONAL:
         positions = low + fraction[:, None] * (high - low)
         return TorqueSweep(DIAGONAL, fraction, 'fraction of the way along the workspace '
                            'diagonal (every joint from its lower to its upper limit)',
-                           model.evaluate_batch(positions))
+                           model.evaluate_batch(positions), kinds)
     names = model.joint_names
     if joint not in names:
         raise ParameterError(f'unknown joint {joint!r} to sweep (joints: {", ".join(names)}, '
@@ -115,10 +138,10 @@ def torque_sweep(problem: DesignProblem, springs: Sequence[Spring] | None = None
     column = names.index(joint)
     positions = np.tile(np.clip(0.0, low, high), (points, 1))
     positions[:, column] = low[column] + fraction * (high[column] - low[column])
-    prismatic = model.robot.actuated_joints[column].kind == 'prismatic'
+    prismatic = kinds[column]
     abscissa = positions[:, column] if prismatic else np.degrees(positions[:, column])
     return TorqueSweep(joint, abscissa, f'{joint} ({"m" if prismatic else "deg"}; other joints '
-                       f'at 0, clipped to their ranges)', model.evaluate_batch(positions))
+                       f'at 0, clipped to their ranges)', model.evaluate_batch(positions), kinds)
 
 
 def sweep_values(low: float, high: float, points: int) -> np.ndarray:

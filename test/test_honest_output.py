@@ -93,8 +93,8 @@ def test_the_mask_is_the_joints_the_springs_cross(which, jaco2):
 
 @pytest.mark.parametrize('which', ['ur5', 'jaco2'])
 def test_report_json_gives_null_where_no_spring_acts(cli, which, jaco2):
-    path, expected, q = (UR5, UR5_ACTED, UR5_Q) if which == 'ur5' else (jaco2, JACO2_ACTED,
-                                                                         JACO2_Q)
+    path, expected, q = ((UR5, UR5_ACTED, UR5_Q) if which == 'ur5'
+                         else (jaco2, JACO2_ACTED, JACO2_Q))
     code, out, err = cli('report', str(path), '--json', '--at', ','.join(map(str, q)))
     assert code == 0, err
     result = json.loads(out)

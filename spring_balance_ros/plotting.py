@@ -167,5 +167,12 @@ def legend_outside(figure: Any, axes: Sequence[Any], *, columns: int = 4) -> Any
             handles.setdefault(label, handle)
     if not handles:
         return None
-    return figure.legend(list(handles.values()), list(handles), loc='outside lower center',
-                         ncols=min(columns, len(handles)), fontsize='small')
+    labels = list(handles)
+    columns = max(1, min(columns, len(labels)))
+    width = figure.get_figwidth()
+    # fewer columns until a row of the longest labels fits the figure's width (about 0.07 in a
+    # character at the 'small' size, 0.6 in for an entry's line and padding)
+    while columns > 1 and columns * (0.6 + 0.07 * max(map(len, labels))) > width:
+        columns -= 1
+    return figure.legend(list(handles.values()), labels, loc='outside lower center',
+                         ncols=columns, fontsize='small')

@@ -55,6 +55,7 @@ def assert_legend_outside(figure: Any) -> None:
     figure.canvas.draw()
     assert len(figure.legends) == 1
     box = figure.legends[0].get_window_extent()
+    assert 0.0 <= box.x0 and box.x1 <= figure.bbox.width and 0.0 <= box.y0  # not clipped
     for axis in figure.axes:
         assert axis.get_legend() is None
         if axis.name == '3d':
@@ -256,3 +257,14 @@ def test_plot_command_default_arm_text(cli, tmp_path):
                          str(tmp_path / 'arm.png'))
     assert code == 0, err
     assert 's14' in out and f'wrote {tmp_path / "arm.png"}' in out
+
+
+def test_a_long_legend_still_fits_a_narrow_figure():
+    from spring_balance_ros.plotting import joint_panels, legend_outside
+
+    figure, (axis,) = joint_panels(1, title='two long labels')
+    for label in ('attachments re-tuned, stiffness fixed',
+                  'stiffness re-solved, attachments fixed'):
+        axis.plot([0.0, 1.0], [0.0, 1.0], label=label)
+    legend_outside(figure, [axis])
+    assert_legend_outside(figure)

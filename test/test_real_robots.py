@@ -256,8 +256,14 @@ def test_report_at_a_pose(tmp_path: Path, cli, name: str) -> None:
     assert result['joints'] == list(model.joint_names)
     np.testing.assert_allclose(result['gravity_torque'], independent.gravity(q), atol=1e-9)
     evaluation = model.evaluate(q)
-    for field in ('spring_torque', 'residual_torque', 'counter_torque', 'joint_efficiency'):
+    for field in ('spring_torque', 'residual_torque', 'counter_torque'):
         np.testing.assert_allclose(result[field], getattr(evaluation, field), atol=1e-9)
+    # the joint efficiency: null at the joints no spring acts on (no counter-torque there)
+    acted = np.array(result['joint_efficiency_defined'])
+    assert [value is None for value in result['joint_efficiency']] == (~acted).tolist()
+    assert np.all(evaluation.counter_torque[~acted] == 0.0)
+    defined = [value for value in result['joint_efficiency'] if value is not None]
+    np.testing.assert_allclose(defined, evaluation.joint_efficiency[acted], atol=1e-9)
     assert 'workspace' not in result and 'efficiency_index' not in result  # the poses only
 
 
@@ -295,7 +301,7 @@ def through_axis_config(tmp_path: Path) -> Path:
     return small_workspace_config(tmp_path, 'panda', springs=THROUGH_AXIS)
 
 
-def test_report_joint_efficiency_is_one_where_the_spring_meets_the_axis(
+def test_report_joint_efficiency_is_null_where_the_spring_meets_the_axis(
         tmp_path: Path, cli) -> None:
     path = through_axis_config(tmp_path)
     model = load_config(path).build_model()
@@ -312,7 +318,11 @@ def test_report_joint_efficiency_is_one_where_the_spring_meets_the_axis(
     assert np.all(evaluation.balancing_torque[:, 1] != 0.0)
     code, out, err = cli('report', str(path), f'--at={at_text(q[0])}', '--json')
     assert code == 0, err
-    assert json.loads(out)['joint_efficiency'][column] == 1.0
+    # the core's 1 there is the 0/0 rule; no spring acts on joint 3, so report says null
+    assert not model.joint_efficiency_defined[column] and model.joint_efficiency_defined[1]
+    result = json.loads(out)
+    assert result['joint_efficiency'][column] is None
+    assert result['joint_efficiency'][1] == 1.0
 
 
 def round_off_chain(tmp_path: Path) -> Path:

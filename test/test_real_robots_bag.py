@@ -90,7 +90,9 @@ def panda_recording(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, np.
 def csv_columns(path: Path, field: str, joints: list[str]) -> np.ndarray:
     with open(path, newline='') as stream:
         rows = list(csv.DictReader(stream))
-    return np.array([[float(row[f'{field}.{joint}']) for joint in joints] for row in rows])
+    # an empty cell (the joint efficiency where no spring acts) reads as NaN
+    return np.array([[float(row[f'{field}.{joint}'] or 'nan') for joint in joints]
+                     for row in rows])
 
 
 def run_bag(cli: Any, *argv: str) -> dict:
@@ -110,11 +112,18 @@ def test_a_panda_recording_is_evaluated_with_the_held_finger(
     joints = list(model.joint_names)
     np.testing.assert_allclose(csv_columns(tmp_path / 'rows.csv', 'position', joints), q,
                                rtol=0, atol=0)
-    for field in ('gravity_torque', 'spring_torque', 'residual_torque', 'joint_efficiency'):
+    for field in ('gravity_torque', 'spring_torque', 'residual_torque'):
         np.testing.assert_allclose(csv_columns(tmp_path / 'rows.csv', field, joints),
                                    getattr(expected, field), rtol=0, atol=1e-9)
-    np.testing.assert_allclose(result['mean_joint_efficiency'],
-                               expected.joint_efficiency.mean(axis=0), atol=1e-12)
+    # the joint efficiency: an empty cell and null where no spring acts (no counter-torque)
+    acted = model.joint_efficiency_defined
+    assert not acted.all() and np.all(expected.counter_torque[:, ~acted] == 0.0)
+    efficiency = np.where(acted, expected.joint_efficiency, np.nan)
+    np.testing.assert_allclose(csv_columns(tmp_path / 'rows.csv', 'joint_efficiency', joints),
+                               efficiency, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        np.array(result['mean_joint_efficiency'], dtype=float), efficiency.mean(axis=0),
+        atol=1e-12)
     # with another finger hold the torques change: the held value is used
     raw = yaml.safe_load(PANDA.read_text())
     raw['robot']['urdf'] = str(load_config(PANDA).urdf_path)
@@ -155,7 +164,7 @@ def test_a_recording_of_another_robot_exits_2_naming_the_joints(cli, panda_recor
     assert "/robot_description is robot 'panda'" in err
 
 
-def test_joint_efficiency_is_one_where_the_spring_meets_the_axis(
+def test_joint_efficiency_is_null_where_the_spring_meets_the_axis(
         tmp_path: Path, cli, panda_recording) -> None:
     path, q = panda_recording
     raw = yaml.safe_load(PANDA.read_text())
@@ -165,9 +174,11 @@ def test_joint_efficiency_is_one_where_the_spring_meets_the_axis(
     config.write_text(yaml.safe_dump(raw))
     result = run_bag(cli, str(path), '--config', str(config), '--csv', str(tmp_path / 'e.csv'))
     column = result['joints'].index('panda_joint3')
-    assert result['mean_joint_efficiency'][column] == 1.0
+    # the spring's line meets joint 3's axis: it applies no torque there, no efficiency
+    assert result['mean_joint_efficiency'][column] is None
+    assert result['mean_joint_efficiency'][1] == 1.0
     efficiency = csv_columns(tmp_path / 'e.csv', 'joint_efficiency', result['joints'])
-    assert efficiency.shape == (COUNT, 8) and np.all(efficiency[:, column] == 1.0)
+    assert efficiency.shape == (COUNT, 8) and np.all(np.isnan(efficiency[:, column]))
     assert np.all(efficiency[:, 1] == 1.0)  # joint 2: all balancing (link1 is ground)
 
 

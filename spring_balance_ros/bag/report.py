@@ -176,9 +176,24 @@ def figures(
     """
     defined = (np.ones(len(joint_names), dtype=bool) if joint_efficiency_defined is None
                else np.asarray(joint_efficiency_defined, dtype=bool))
-    result = {}
-    peaks = [_peak(series, f'gravity_torque.{joint}') for joint in joint_names]
-    loaded = loaded_joints(peaks)
+    acted = [joint for joint, keep in zip(joint_names, defined, strict=True) if keep]
+    idle = [joint for joint, keep in zip(joint_names, defined, strict=True) if not keep]
+    note = ('no spring acts on (no counter-torque, efficiency undefined): ' + ', '.join(idle)
+            if idle else '')
+    return {
+        'torque': _torque_figure(series, joint_names),
+        'counter_torque': _joint_figure(series, 'counter_torque', acted, note,
+                                        ylabel='C [N m]', color='C3'),
+        'joint_efficiency': _joint_figure(series, 'joint_efficiency', acted, note,
+                                          ylabel='efficiency', color='C2',
+                                          limits=(0.48, 1.02)),  # (B + C / 2) / (B + C)
+        'system_efficiency': _system_figure(series, system_efficiency_mean),
+    }
+
+
+def _torque_figure(series: Series, joint_names: Sequence[str]) -> Any:
+    """Per loaded joint g, s = g - r and r on one axis, titled with the share carried."""
+    loaded = loaded_joints([_peak(series, f'gravity_torque.{joint}') for joint in joint_names])
     shown = [joint for joint, keep in zip(joint_names, loaded, strict=True) if keep]
     figure = new_figure(width_in=9, height_in=1.3 + 1.9 * max(len(shown), 1),
                         layout='constrained')
@@ -200,35 +215,35 @@ def figures(
     if axes:
         axes[-1].set_xlabel('time [s]')
         legend_outside(figure, axes[:1], columns=3)
-    result['torque'] = figure
+    return figure
 
-    acted = [joint for joint, keep in zip(joint_names, defined, strict=True) if keep]
-    note = '' if len(acted) == len(joint_names) else (
-        'no spring acts on (no counter-torque, efficiency undefined): '
-        + ', '.join(joint for joint, keep in zip(joint_names, defined) if not keep))
-    for name, ylabel in (('counter_torque', 'C [N m]'), ('joint_efficiency', 'efficiency')):
-        figure = new_figure(width_in=9, height_in=1.3 + 1.6 * max(len(acted), 1),
-                            layout='constrained')
-        figure.suptitle(note)
-        axes = _joint_column(figure, len(acted))
-        for axis, joint in zip(axes, acted):
-            _band(axis, series, f'{name}.{joint}', joint, 'C3' if name == 'counter_torque'
-                  else 'C2')
-            axis.set_title(joint, fontsize=9)
-            axis.set_ylabel(ylabel)
-            if name == 'joint_efficiency':
-                axis.set_ylim(0.48, 1.02)  # (B + C / 2) / (B + C) is in [0.5, 1]
-        if axes:
-            axes[-1].set_xlabel('time [s]')
-        result[name] = figure
 
+def _joint_figure(series: Series, field: str, joints: Sequence[str], note: str, *,
+                  ylabel: str, color: str, limits: tuple[float, float] | None = None) -> Any:
+    """One panel per joint of ``field`` (the joints a spring acts on), ``note`` on top."""
+    figure = new_figure(width_in=9, height_in=1.3 + 1.6 * max(len(joints), 1),
+                        layout='constrained')
+    figure.suptitle(note)
+    axes = _joint_column(figure, len(joints))
+    for axis, joint in zip(axes, joints):
+        _band(axis, series, f'{field}.{joint}', joint, color)
+        axis.set_title(joint, fontsize=9)
+        axis.set_ylabel(ylabel)
+        if limits is not None:
+            axis.set_ylim(*limits)
+    if axes:
+        axes[-1].set_xlabel('time [s]')
+    return figure
+
+
+def _system_figure(series: Series, mean: float | None) -> Any:
+    """The system efficiency with its mean (default: the mean of the buckets' means)."""
     figure = new_figure(width_in=9, height_in=3.4, layout='constrained')
     axis = figure.subplots()
     _band(axis, series, 'system_efficiency', 'system efficiency (bucket mean, min to max)',
           'C2')
-    k = series.column('system_efficiency')
-    mean = (float(np.nanmean(series.mean[:, k])) if system_efficiency_mean is None
-            else float(system_efficiency_mean))
+    if mean is None:
+        mean = float(np.nanmean(series.mean[:, series.column('system_efficiency')]))
     if np.isfinite(mean):
         axis.axhline(mean, color='k', linestyle='--', linewidth=1.0,
                      label=f'mean over the recording {mean:.4f}')
@@ -236,8 +251,7 @@ def figures(
     axis.set_ylabel('system efficiency')
     axis.grid(alpha=0.3)
     legend_outside(figure, [axis], columns=2)
-    result['system_efficiency'] = figure
-    return result
+    return figure
 
 
 def plot_inputs(

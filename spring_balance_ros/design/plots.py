@@ -62,11 +62,12 @@ def torque_sweep_figure(sweep: TorqueSweep, *, title: str = '') -> tuple[Any, li
         x, label = sweep.joint_axis(column)
         gravity = evaluation.gravity_torque[:, column]
         residual = evaluation.residual_torque[:, column]
-        item.plot(x, evaluation.counter_torque[:, column], color='C1', linestyle=':',
-                  label='counter-torque C')
-        item.plot(x, evaluation.internal_torque[:, column], color='0.55', linestyle='-.',
-                  linewidth=1.0, label='internal torque (moving-moving pairs)')
         draw_torques(item, x, gravity, evaluation.spring_torque[:, column], residual)
+        # beneath g, s and r (the residual stays visible where the internal torque is 0)
+        item.plot(x, evaluation.internal_torque[:, column], color='0.55', linestyle='-.',
+                  linewidth=1.0, zorder=1.8, label='internal torque')
+        item.plot(x, evaluation.counter_torque[:, column], color='C1', linestyle=':',
+                  zorder=1.8, label='counter-torque C')
         item.set_title(carried_title(names[column], share_carried(gravity, residual)),
                        fontsize=9)
         item.set_xlabel(label, fontsize=8)

@@ -189,3 +189,28 @@ def test_jaco2_gravity_is_pinocchios(jaco2):
     tau = pin.rnea(raw, data, full, np.zeros(raw.nv), np.zeros(raw.nv))
     expected = [tau[raw.joints[raw.getJointId(name)].idx_v] for name in model.joint_names]
     np.testing.assert_allclose(model.evaluate(q).gravity_torque, expected, atol=1e-9)
+
+
+def test_demo_live_table_shows_a_dash():
+    """The demo's live table (what the node's topics carried): "-" where no spring acts."""
+    from types import SimpleNamespace
+
+    from spring_balance_ros.cli.demo import _table_lines, TORQUE_COLUMNS
+
+    model = load_config(UR5).build_model()
+    q = np.array(UR5_Q)
+    evaluation = model.evaluate(q)
+
+    def echo(values):
+        message = SimpleNamespace(effort=list(values), data=float(evaluation.system_efficiency))
+        return SimpleNamespace(last=message, messages=[message])
+
+    echoes = {field: echo(getattr(evaluation, field)) for field, _ in TORQUE_COLUMNS}
+    echoes['system_efficiency'] = echo([])
+    echoes['_positions'] = q.tolist()
+    echoes['_efficiency_defined'] = model.joint_efficiency_defined.tolist()
+    lines = _table_lines(1.0, 2.0, 10, echoes, model.joint_names,
+                         SimpleNamespace(last=None))
+    for line, acted, want in zip(lines[2:], UR5_ACTED, evaluation.joint_efficiency):
+        last = line.split()[-1]
+        assert (float(last) == pytest.approx(float(want), abs=1e-3)) if acted else last == '-'

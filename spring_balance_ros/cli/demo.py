@@ -128,6 +128,9 @@ def _table_lines(elapsed: float, duration: float, sent: int, echoes: dict[str, A
         row = f'{name[:11]:<12}'
         row += f'{math.degrees(positions[index]) if positions else math.nan:>9.1f}'
         for field, _ in TORQUE_COLUMNS:
+            if field == 'joint_efficiency' and not echoes['_efficiency_defined'][index]:
+                row += f'{"-":>10}'  # no spring acts on the joint (the topic carries 1.0)
+                continue
             message = echoes[field].last
             value = message.effort[index] if message is not None and residual is not None \
                 else math.nan
@@ -172,6 +175,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         echoes['system_efficiency'] = graph.echo(Float64,
                                                  f'{prefix}/{SYSTEM_EFFICIENCY_TOPIC}')
         echoes['_positions'] = None
+        echoes['_efficiency_defined'] = model.joint_efficiency_defined.tolist()
         diagnostics = graph.echo(DiagnosticArray, '/diagnostics')
         attachments = graph.echo(String, f'{prefix}/attachments', LATCHED_QOS)
         publisher = graph.helper.create_publisher(JointState, 'joint_states', 10)

@@ -74,12 +74,14 @@ def rss_kb(pid: int) -> int:
 
 def publish(rate_hz: float, duration_s: float) -> int:
     """Publish the default arm's sweep at ``rate_hz`` for ``duration_s``; print the count."""
+    from array import array
+
+    from builtin_interfaces.msg import Time
     import numpy as np
     import rclpy
     from sensor_msgs.msg import JointState
 
     from spring_balance_ros.core import load_config
-    from spring_balance_ros.node.graph import joint_state_message
     from spring_balance_ros.node.node import default_config_path
 
     model = load_config(default_config_path()).build_model()
@@ -102,8 +104,12 @@ def publish(rate_hz: float, duration_s: float) -> int:
         if delay > 0.0:
             time.sleep(delay)
         phase = 0.5 - 0.5 * np.cos(2.0 * np.pi * (np.arange(len(names)) + 1) * index / count)
-        publisher.publish(joint_state_message(names, lower + (upper - lower) * phase,
-                                              stamp_ns=first_stamp + index * period_ns))
+        stamp_ns = first_stamp + index * period_ns
+        message = JointState(name=list(names),
+                             position=array('d', lower + (upper - lower) * phase))
+        message.header.stamp = Time(sec=stamp_ns // 1_000_000_000,
+                                    nanosec=stamp_ns % 1_000_000_000)
+        publisher.publish(message)
     print(count, flush=True)
     node.destroy_node()
     rclpy.try_shutdown()

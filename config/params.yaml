@@ -26,6 +26,9 @@
     # payload.com: [0.15, 0.0, 0.0]
     # Re-tune the springs (as ~/retune does) whenever a payload.* parameter changes.
     auto_retune: false
+    # Largest residual (N m, N for prismatic joints) a re-tune must reach to succeed
+    # (0 to 1e6); 0: none, a re-tune succeeds when it lowers the residual.
+    retune.tolerance: 0.0
     # Joints held at a fixed value where joint_states omit them, as "name=value" entries
     # (rad or m), e.g. ['panda_finger_joint1=0.0']; [''] (or only empty entries): the config's
     # robot.hold. Read only.

@@ -178,7 +178,8 @@ THROUGH_AXIS = [{'name': 's13', 'stiffness': 585.0,
 # -- a re-tune held in the node's worker process -----------------------------------------------
 
 #: The node pickles the function it submits by reference (module and name), so a test that
-#: monkeypatches ``spring_balance_ros.node.node.retune_springs`` with :func:`held_retune` makes
+#: monkeypatches ``spring_balance_ros.node.retune_coordinator.retune_springs`` with
+#: :func:`held_retune` makes
 #: the worker process import this module (the test directory is on the worker's ``sys.path``, as
 #: on the parent's) and wait for the file named by ``RETUNE_RELEASE_VARIABLE`` (inherited from
 #: the parent's environment when the worker starts).
@@ -186,14 +187,14 @@ RETUNE_RELEASE_VARIABLE = 'SPRING_BALANCE_TEST_RETUNE_RELEASE'
 RETUNE_HOLD_LIMIT_S = 30.0  # bounded: a test that never releases fails instead of hanging
 
 
-def held_retune(model: Any, payload: Any, workspace_deg: Any) -> Any:
+def held_retune(model: Any, payload: Any, workspace_deg: Any, *, tolerance: Any = None) -> Any:
     """``retune_springs`` once the release file exists."""
     from spring_balance_ros.node.retuning import retune_springs
     release = Path(os.environ[RETUNE_RELEASE_VARIABLE])
     deadline = time.monotonic() + RETUNE_HOLD_LIMIT_S
     while not release.exists() and time.monotonic() < deadline:
         time.sleep(0.01)
-    return retune_springs(model, payload, workspace_deg)
+    return retune_springs(model, payload, workspace_deg, tolerance=tolerance)
 
 
 def float32(values: Sequence[float]) -> list[float]:

@@ -35,7 +35,7 @@ import time
 import rclpy
 from sensor_msgs.msg import JointState
 
-from spring_balance_ros.node.graph import joint_state_message
+from node_helpers import joint_state_message
 
 PROBE_PERIOD_S = 0.05
 MATCH_TIMEOUT_S = 30.0

@@ -16,7 +16,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from array import array
+import time
+from typing import Any, Sequence
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
@@ -34,6 +36,17 @@ from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.node import SpringBalanceNode
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def joint_state_message(names: Sequence[str], positions: Sequence[float], *,
+                        stamp_ns: int | None = None) -> JointState:
+    """A ``sensor_msgs/JointState`` with names, positions and a stamp (default: now)."""
+    stamp_ns = time.time_ns() if stamp_ns is None else stamp_ns
+    message = JointState()
+    message.header.stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
+    message.name = list(names)
+    message.position = array('d', [float(value) for value in positions])
+    return message
 
 
 def start_node(graph: Any, parameters: dict[str, Any] | None = None) -> Any:

@@ -144,7 +144,8 @@ def test_bag_offers_what_the_live_node_offers(tmp_path, recording, cli):
 
     from node_helpers import Outputs, start_node
     from spring_balance_ros.node import node as node_module
-    from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+    from node_helpers import joint_state_message
+    from spring_balance_ros.node.graph import LocalGraph
     out = tmp_path / 'out'
     code, _, err = cli('bag', str(recording), '--out', str(out))
     assert code == 0, err

@@ -147,7 +147,8 @@ def node_stream(count: int) -> tuple[str, bool, list[tuple[Any, ...]]]:
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
-    from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+    from node_helpers import joint_state_message
+    from spring_balance_ros.node.graph import LocalGraph
     from spring_balance_ros.node.messages import TORQUE_FIELDS
 
     deep = QoSProfile(depth=count + 10, reliability=ReliabilityPolicy.RELIABLE)
@@ -183,7 +184,7 @@ def node_stream(count: int) -> tuple[str, bool, list[tuple[Any, ...]]]:
                             tuple(message.effort)) for message in echo.messages)
                      for echo in echoes]
         published.append(tuple(message.data for message in efficiency.messages))
-        return type(graph.executor).__name__, node._drain_joint_states, published
+        return type(graph.executor).__name__, node.joint_states.raw, published
 
 
 def test_public_rclpy_executor_and_node_publish_the_same(monkeypatch):

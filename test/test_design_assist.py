@@ -190,7 +190,7 @@ def test_design_output_loads_in_report_and_the_node(cli, tmp_path, graph):
     springs = {spring['name']: spring for spring in result['springs']}
     for spring in design.springs:
         assert spring.law.stiffness == pytest.approx(springs[spring.name]['stiffness'])
-    from spring_balance_ros.node.graph import joint_state_message
+    from node_helpers import joint_state_message
     from node_helpers import Outputs
 
     start_node(graph, {'config_file': str(out)})

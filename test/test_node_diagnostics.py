@@ -22,7 +22,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 
-from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from node_helpers import joint_state_message
+from spring_balance_ros.node.graph import Echo, LocalGraph
 from spring_balance_ros.node.node import SpringBalanceNode
 
 JOINTS = ('joint1', 'joint2', 'joint3')

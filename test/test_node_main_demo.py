@@ -28,9 +28,10 @@ import pytest
 from sensor_msgs.msg import JointState
 
 from helpers import node_environment, NODE_TEST_DOMAIN_ID
+from node_helpers import joint_state_message
 from spring_balance_ros.cli import main as cli_main
 from spring_balance_ros.core import load_config
-from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import LocalGraph
 from spring_balance_ros.node.node import default_config_path, SpringBalanceNode
 
 

@@ -40,10 +40,10 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from helpers import CONFIG_DIR
-from node_helpers import rclpy_marker_array, start_node
+from node_helpers import joint_state_message, rclpy_marker_array, start_node
 from spring_balance_ros.core import load_config
 from spring_balance_ros.interface.markers import LINE, MarkerGeometry, SPHERE, TEXT
-from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import Echo, LocalGraph
 from spring_balance_ros.node.messages import TORQUE_FIELDS
 
 TOLERANCE = 1e-9
@@ -100,7 +100,7 @@ def test_marker_endpoints_are_the_attachment_points(graph: LocalGraph, config_na
         # the whole message, field by field, as visualization_msgs objects of the same markers
         # (the node publishes serialised bytes of its own encoder)
         if expected is None:
-            expected = MarkerGeometry(model, {}, scale=node._marker_geometry.scale)
+            expected = MarkerGeometry(model, {}, scale=node.spring_markers.geometry.scale)
         assert array == rclpy_marker_array(
             expected.markers(q, model.evaluate(q).spring_tension), index + 1, 0)
         proximal, distal = pinocchio_points(model, q)

@@ -28,9 +28,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 import yaml
 
-from node_helpers import start_node
+from node_helpers import joint_state_message, start_node
 from spring_balance_ros.core import load_config, Payload
-from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import Echo, LocalGraph
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS
 
 TOLERANCE = 1e-9

@@ -31,9 +31,9 @@ from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from node_helpers import Outputs, start_node
+from node_helpers import joint_state_message, Outputs, start_node
 from spring_balance_ros.node import _rclpy_compat
-from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import LocalGraph
 
 JOINTS = ('joint1', 'joint2', 'joint3')
 DEEP = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)

@@ -39,12 +39,12 @@ import yaml
 from helpers import (
     gravitational_pseudo_stiffness, held_retune, NODE_TEST_DOMAIN_ID, RETUNE_RELEASE_VARIABLE,
     TABLE2_LENGTHS, TABLE2_MASSES)
-from node_helpers import start_node
+from node_helpers import joint_state_message, start_node
 from spring_balance_ros.core import load_config, Payload, springs_to_yaml
 from spring_balance_ros.design.retune import retune
-from spring_balance_ros.node import node as node_module
+from spring_balance_ros.node import retune_coordinator
 from spring_balance_ros.node.executors import runs_coroutine_callbacks
-from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import Echo, LocalGraph
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
 from spring_balance_ros.node.retuning import RETUNE_RUNNING
 
@@ -202,7 +202,7 @@ def test_joint_states_are_evaluated_while_a_retune_runs(
     """
     release = tmp_path / 'release'
     monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
-    monkeypatch.setattr(node_module, 'retune_springs', held_retune)
+    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
     try:
@@ -250,7 +250,7 @@ def test_a_killed_worker_fails_one_retune_and_the_next_one_starts_a_new_worker(
         graph: LocalGraph, config: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
     release = tmp_path / 'release'
     monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
-    monkeypatch.setattr(node_module, 'retune_springs', held_retune)
+    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
     future = rig.client.call_async(Trigger.Request())

@@ -44,9 +44,9 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from helpers import node_environment, NODE_TEST_DOMAIN_ID
-from node_helpers import start_node
+from node_helpers import joint_state_message, start_node
 from spring_balance_ros.core import load_config, Payload
-from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import LocalGraph
 from spring_balance_ros.node.node import default_config_path
 from spring_balance_ros.node.retuning import RETUNE_RUNNING
 

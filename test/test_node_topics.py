@@ -34,11 +34,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
 
 from helpers import NODE_TEST_DOMAIN_ID
-from node_helpers import Outputs, RELIABLE, start_node
+from node_helpers import joint_state_message, Outputs, RELIABLE, start_node
 from spring_balance_ros.core import load_config, Payload, springs_to_yaml
 from spring_balance_ros.node import _rclpy_compat
 from spring_balance_ros.node.executors import LeanExecutor
-from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import LocalGraph
 from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
 
@@ -250,7 +250,6 @@ BAD_MESSAGES = {
     'length_mismatch': (list(JOINTS), [0.1, 0.2]),
     'non_finite': (list(JOINTS), [0.1, math.nan, 0.3]),
     'empty': ([], []),
-    'unknown_names': (['wheel_left', 'wheel_right'], [1.0, 2.0]),
     'too_many_entries': (list(JOINTS) + [f'extra_{index}' for index in range(3000)],
                          [0.1, 0.2, 0.3] + [0.0] * 3000),
     'duplicate_names': (['joint1', 'joint1', 'joint2', 'joint3'], [0.1, 0.1, 0.2, 0.3]),

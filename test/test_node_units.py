@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 from array import array
+from dataclasses import replace
 import math
 
 import numpy as np
@@ -29,7 +30,8 @@ from spring_balance_ros.interface.joint_states import REJECTION_REASONS
 from spring_balance_ros.node import diagnostics, messages
 from spring_balance_ros.node.diagnostics import (
     balance_report, BalanceStatistics, ModelSummary, residual_thresholds)
-from spring_balance_ros.node.parameters import NodeSettings, validate_payload
+from spring_balance_ros.node.parameters import (
+    default_values, NodeSettings, read_settings, validate_payload)
 from spring_balance_ros.node.throttle import ReasonThrottle
 
 JOINTS = ('joint1', 'joint2', 'joint3')
@@ -179,13 +181,9 @@ def test_report_counts_drops_by_reason_and_errors_when_everything_is_dropped() -
 
 def _settings(**changes: object) -> NodeSettings:
     values: dict[str, object] = {
-        'payload_link': 'link4', 'payload_mass': 1.0, 'payload_com': (0.1, 0.0, 0.0),
-        'auto_retune': False, 'evaluate_every': 1, 'max_entries': 512, 'diagnostics_period_s': 1.0,
-        'stale_timeout_s': 1.0, 'warn_fraction': 0.05, 'error_fraction': 0.2,
-        'warn_absolute': (0.0,), 'error_absolute': (0.0,), 'effort_command_enabled': False,
-        'effort_command_joints': None}
+        'payload_link': 'link4', 'payload_mass': 1.0, 'payload_com': (0.1, 0.0, 0.0)}
     values.update(changes)
-    return NodeSettings(**values)  # type: ignore[arg-type]
+    return replace(read_settings(default_values()), **values)  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize('changes, message', [

@@ -29,9 +29,9 @@ from rclpy.parameter import Parameter
 import yaml
 
 from helpers import REPO, THROUGH_AXIS
-from node_helpers import Outputs, start_node
+from node_helpers import joint_state_message, Outputs, start_node
 from spring_balance_ros.core import load_config
-from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import LocalGraph
 from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.parameters import parse_hold_joints
 

@@ -14,17 +14,19 @@
 
 """The model in use and everything derived from it, built as a whole (no rclpy calls).
 
-The node holds one :class:`ActiveModel` and replaces it, between two messages, when the payload,
-the robot description or the springs change. Building it (:func:`build_active_model`) and
-checking a candidate model (:func:`output_problem`) are plain functions of the model and the
-settings, so they are the same at start, on a parameter change and after a re-tune.
+The node holds one immutable :class:`ActiveModel` and replaces it, between two messages, when
+the payload, the robot description or the springs change; the joint positions merged so far are
+the node's own (a ``JointStateMerger``, :func:`new_merger`), carried over to the new model by
+joint name. Building it (:func:`build_active_model`) and checking a candidate model
+(:func:`output_problem`) are plain functions of the model and the settings, so they are the same
+at start, on a parameter change and after a re-tune.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Mapping, TYPE_CHECKING
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -35,11 +37,9 @@ from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS, SYSTEM_EFFIC
 from spring_balance_ros.node.diagnostics import (
     ModelSummary, residual_thresholds, ResidualThresholds)
 from spring_balance_ros.node.messages import EffortCommandLayout
+from spring_balance_ros.node.parameters import NodeSettings
 
-if TYPE_CHECKING:
-    from spring_balance_ros.node.parameters import NodeSettings
-
-#: Part of the warning shown when the absolute thresholds do not fit the model.
+#: End of the warning shown when the absolute thresholds do not fit the model.
 THRESHOLD_FALLBACK = 'using the fraction-based thresholds'
 #: Every output that must be finite for a model to be used.
 OUTPUT_FIELDS = (*JOINT_STATE_FIELDS, SYSTEM_EFFICIENCY)
@@ -63,8 +63,6 @@ class ActiveModel:
         The core model.
     source
         Where its robot came from.
-    merger
-        Merged joint positions for its joints.
     encoder
         Serialises the torque JointStates (names of this model).
     effort_command
@@ -73,49 +71,74 @@ class ActiveModel:
         Residual thresholds for diagnostics.
     summary
         The model part of the diagnostics report.
-    warnings
-        Configuration problems shown in diagnostics (unknown effort command joints, thresholds
-        that did not fit the model).
+    config_warnings
+        Configuration problems shown in diagnostics (held or effort command joints the model
+        does not have).
+    threshold_warning
+        Why the absolute thresholds did not fit the model (None: they did).
     """
 
     model: BalanceModel
     source: str
-    merger: JointStateMerger
     encoder: JointStateEffortEncoder
     effort_command: EffortCommandLayout | None
     thresholds: ResidualThresholds
     summary: ModelSummary
-    warnings: tuple[str, ...]
+    config_warnings: tuple[str, ...]
+    threshold_warning: str | None = None
 
     @property
     def link_names(self) -> tuple[str, ...]:
         return self.model.robot.link_names
 
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """Every problem shown in diagnostics."""
+        if self.threshold_warning is None:
+            return self.config_warnings
+        return (*self.config_warnings, self.threshold_warning)
+
+
+def model_thresholds(model: BalanceModel, settings: NodeSettings) -> ResidualThresholds:
+    """The settings' residual thresholds for ``model`` (ValueError when they do not fit it)."""
+    return residual_thresholds(
+        [joint.effort_limit for joint in model.robot.actuated_joints],
+        warn_fraction=settings.warn_fraction, error_fraction=settings.error_fraction,
+        warn_absolute=settings.warn_absolute, error_absolute=settings.error_absolute)
+
 
 def thresholds_for(model: BalanceModel, settings: NodeSettings
                    ) -> tuple[ResidualThresholds, str | None]:
     """Thresholds for ``model``; on a mismatch, the fraction-based ones and a warning."""
-    limits = [joint.effort_limit for joint in model.robot.actuated_joints]
-    options = {'warn_fraction': settings.warn_fraction,
-               'error_fraction': settings.error_fraction}
     try:
-        return residual_thresholds(limits, warn_absolute=settings.warn_absolute,
-                                   error_absolute=settings.error_absolute, **options), None
+        return model_thresholds(model, settings), None
     except ValueError as err:
-        return residual_thresholds(limits, **options), f'{err}; {THRESHOLD_FALLBACK}'
+        limits = [joint.effort_limit for joint in model.robot.actuated_joints]
+        return residual_thresholds(limits, warn_fraction=settings.warn_fraction,
+                                   error_fraction=settings.error_fraction), \
+            f'{err}; {THRESHOLD_FALLBACK}'
 
 
-def output_problem(model: BalanceModel, active: ActiveModel | None) -> str | None:
+def new_merger(model: BalanceModel, *, settings: NodeSettings, held: Mapping[str, float],
+               previous: JointStateMerger | None) -> JointStateMerger:
+    """A merger of ``model``'s joints; the values ``previous`` merged carried over by name."""
+    merger = JointStateMerger(model.joint_names, max_entries=settings.max_entries, held=held)
+    if previous is not None:
+        merger.adopt(previous)
+    return merger
+
+
+def output_problem(model: BalanceModel, latest: Sequence[float] | None = None) -> str | None:
     """Why ``model``'s outputs would not be finite, or None when they are.
 
-    The model is evaluated once at the latest merged joint positions of ``active`` (when every
-    joint is known and the joints are the same) and at the middle of the joint limits (0 for an
-    unlimited joint); every published output (torques, efficiencies) must be finite at each.
+    The model is evaluated once at ``latest`` (the latest merged joint positions, when every
+    joint is known and the joints are those of ``model``) and at the middle of the joint limits
+    (0 for an unlimited joint); every published output (torques, efficiencies) must be finite
+    at each.
     """
     probes = []
-    if active is not None and active.merger.complete and \
-            active.model.joint_names == model.joint_names:
-        probes.append(np.array(active.merger.positions, dtype=float))
+    if latest is not None:
+        probes.append(np.array(latest, dtype=float))
     probes.append(np.array([
         0.5 * (joint.lower + joint.upper)
         if math.isfinite(joint.lower) and math.isfinite(joint.upper) else 0.0
@@ -135,24 +158,19 @@ def output_problem(model: BalanceModel, active: ActiveModel | None) -> str | Non
 
 
 def build_active_model(model: BalanceModel, source: str, *, settings: NodeSettings,
-                       hold: Mapping[str, float], previous: ActiveModel | None) -> ActiveModel:
-    """Everything derived from ``model``; merged values of ``previous`` carried over by name.
+                       hold: Mapping[str, float]) -> ActiveModel:
+    """Everything derived from ``model``.
 
     Held joints that the model does not have, effort command joints it does not have and
     absolute thresholds that do not fit it become ``warnings``.
     """
     held = {name: value for name, value in hold.items() if name in model.joint_names}
-    merger = JointStateMerger(model.joint_names, max_entries=settings.max_entries, held=held)
-    if previous is not None:
-        merger.adopt(previous.merger)
     warnings = []
     ignored = [name for name in hold if name not in held]
     if ignored:
         warnings.append(f'held joints that are not actuated joints of the model (ignored): '
                         f'{", ".join(ignored)}')
     thresholds, threshold_warning = thresholds_for(model, settings)
-    if threshold_warning:
-        warnings.append(threshold_warning)
     effort_command = None
     if settings.effort_command_enabled:
         effort_command = EffortCommandLayout(model.joint_names, settings.effort_command_joints)
@@ -170,5 +188,5 @@ def build_active_model(model: BalanceModel, source: str, *, settings: NodeSettin
         held_joints=held,
         split_ground=model.split_ground_links,
     )
-    return ActiveModel(model, source, merger, JointStateEffortEncoder(model.joint_names),
-                       effort_command, thresholds, summary, tuple(warnings))
+    return ActiveModel(model, source, JointStateEffortEncoder(model.joint_names),
+                       effort_command, thresholds, summary, tuple(warnings), threshold_warning)

@@ -178,6 +178,9 @@ class StatisticsWindow:
         Exceptions caught in callbacks (a bug if not zero).
     last_input_age_s
         Seconds since the latest joint state, or None if none yet.
+    total_ignored
+        Messages naming only joints outside the model (e.g. a gripper's own joint_states),
+        ignored since start: not a fault.
     """
 
     duration_s: float
@@ -198,6 +201,7 @@ class StatisticsWindow:
     total_dropped_by_reason: Mapping[str, int]
     total_callback_errors: int
     last_input_age_s: float | None
+    total_ignored: int = 0
 
     @property
     def total_dropped(self) -> int:
@@ -225,6 +229,7 @@ class BalanceStatistics:
         self.total_incomplete = 0
         self.total_without_model = 0
         self.total_callback_errors = 0
+        self.total_ignored = 0
         self.total_dropped_by_reason = dict.fromkeys(REJECTION_REASONS, 0)
         self.last_input_at: float | None = None
         self.last_system_efficiency = math.nan
@@ -259,6 +264,9 @@ class BalanceStatistics:
     def record_dropped(self, reason: str) -> None:
         self.total_dropped_by_reason[reason] = self.total_dropped_by_reason.get(reason, 0) + 1
         self._dropped_by_reason[reason] = self._dropped_by_reason.get(reason, 0) + 1
+
+    def record_ignored(self) -> None:
+        self.total_ignored += 1
 
     def record_incomplete(self) -> None:
         self.total_incomplete += 1
@@ -317,6 +325,7 @@ class BalanceStatistics:
             total_dropped_by_reason=dict(self.total_dropped_by_reason),
             total_callback_errors=self.total_callback_errors,
             last_input_age_s=None if self.last_input_at is None else now - self.last_input_at,
+            total_ignored=self.total_ignored,
         )
         self._reset_window(now)
         return window
@@ -427,6 +436,7 @@ def balance_report(
     warnings: Sequence[str] = (),
     loss: LossWindow | None = None,
     loss_warn_fraction: float = DEFAULT_LOSS_WARN_FRACTION,
+    notices: Sequence[str] = (),
 ) -> BalanceReport:
     """The verdict on one report period.
 
@@ -447,6 +457,8 @@ def balance_report(
         estimated).
     loss_warn_fraction
         WARN when the period's estimated lost share exceeds this.
+    notices
+        Facts worth knowing that are not a fault (``note``; the level stays as it is).
     """
     level = LEVEL_OK
     parts: list[str] = []
@@ -499,6 +511,8 @@ def balance_report(
     if not parts:
         parts.append('balanced: residual within thresholds')
     values = _key_values(window, model, thresholds, description_error)
+    if notices:
+        values.append(('note', '; '.join(notices)))
     if loss is not None:
         values += _loss_values(loss)
     return BalanceReport(level=level, message='; '.join(parts), values=tuple(values))
@@ -527,6 +541,7 @@ def _key_values(window: StatisticsWindow, model: ModelSummary | None,
         ('messages received', str(window.total_received)),
         ('messages evaluated', str(window.total_evaluated)),
         ('messages dropped', str(window.total_dropped)),
+        ('ignored messages', str(window.total_ignored)),
     ]
     values += [(f'dropped: {reason}', str(count))
                for reason, count in window.total_dropped_by_reason.items()]

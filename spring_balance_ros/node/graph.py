@@ -28,18 +28,15 @@ on the machine and from other contexts of the same process.
 
 from __future__ import annotations
 
-from array import array
 import os
 from pathlib import Path
 import time
-from typing import Any, Callable, Generic, Sequence, TypeVar
+from typing import Any, Callable, Generic, TypeVar
 
-from builtin_interfaces.msg import Time
 import rclpy
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
-from sensor_msgs.msg import JointState
 
 from spring_balance_ros.node.executors import make_executor
 
@@ -75,17 +72,6 @@ def node_process_environment(domain_id: int, *, source_root: Path | str) -> dict
         [str(source_root)] + [item for item in environment.get('PYTHONPATH', '').split(os.pathsep)
                               if item])
     return environment
-
-
-def joint_state_message(names: Sequence[str], positions: Sequence[float], *,
-                        stamp_ns: int | None = None) -> JointState:
-    """A ``sensor_msgs/JointState`` with names, positions and a stamp (default: now)."""
-    stamp_ns = time.time_ns() if stamp_ns is None else stamp_ns
-    message = JointState()
-    message.header.stamp = Time(sec=stamp_ns // 1_000_000_000, nanosec=stamp_ns % 1_000_000_000)
-    message.name = list(names)
-    message.position = array('d', [float(value) for value in positions])
-    return message
 
 
 class Echo(Generic[MessageT]):

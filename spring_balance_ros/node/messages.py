@@ -61,12 +61,6 @@ def fill_joint_state(message: JointState, header: Header, values: np.ndarray) ->
     return message
 
 
-def evaluation_joint_state(joint_names: Sequence[str], header: Header,
-                           values: np.ndarray) -> JointState:
-    """A new JointState carrying ``values`` in ``effort`` (for one-off use, e.g. tools)."""
-    return fill_joint_state(joint_state_template(joint_names), header, values)
-
-
 def float64(value: float) -> Float64:
     return Float64(data=float(value))
 

@@ -12,35 +12,31 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The node's parameters: names, defaults, descriptors with ranges, and typed settings.
+"""The node's parameters: one table of names, types, defaults, ranges and settings attributes.
 
-Everything a user can set is declared from ``PARAMETER_SPECS`` (one table, also the source of the
-README's parameter list). ``payload.*`` defaults come from the config file, so they are declared
-after it is read. ``read_settings`` turns the current values into a typed ``NodeSettings`` and
-``validate_payload`` checks a payload with a reason a user can act on. ``plan_change`` validates
-a change of parameters as a whole (the model it needs included) before the node applies any of
-it.
+Everything a user can set is declared from ``PARAMETER_SPECS``; each entry also names the
+``NodeSettings`` attribute its value goes to and how the value is converted, so a parameter is
+written once. ``payload.*`` defaults come from the config file, so they are declared after it is
+read. ``read_settings`` turns the current values into a typed ``NodeSettings`` (a loop over the
+table); ``validate_payload``, ``validate_effort_command`` and ``validate_thresholds`` check them
+with a reason a user can act on, the same way with and without a model.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 import math
-from typing import Any, Callable, Mapping, Sequence, TYPE_CHECKING
+from typing import Any, Callable, Mapping, Sequence
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from spring_balance_ros.core import BalanceConfig, BalanceModel, Payload, SpringBalanceError
+from spring_balance_ros.core import Payload
 from spring_balance_ros.interface.joint_states import DEFAULT_MAX_ENTRIES
-from spring_balance_ros.node.active_model import output_problem
 from spring_balance_ros.node.diagnostics import (
     DEFAULT_ERROR_FRACTION, DEFAULT_LOSS_WARN_FRACTION, DEFAULT_WARN_FRACTION,
-    residual_thresholds, ResidualThresholds)
-
-if TYPE_CHECKING:
-    from spring_balance_ros.node.active_model import ActiveModel
+    residual_thresholds)
 
 CONFIG_FILE = 'config_file'
 ROBOT_DESCRIPTION = 'robot_description'
@@ -49,6 +45,7 @@ PAYLOAD_MASS = 'payload.mass'
 PAYLOAD_COM = 'payload.com'
 PAYLOAD_PARAMETERS = (PAYLOAD_LINK, PAYLOAD_MASS, PAYLOAD_COM)
 AUTO_RETUNE = 'auto_retune'
+RETUNE_TOLERANCE = 'retune.tolerance'
 EVALUATE_EVERY = 'evaluate_every'
 MAX_ENTRIES = 'joint_states.max_entries'
 DIAGNOSTICS_PERIOD = 'diagnostics.period'
@@ -91,6 +88,16 @@ _TYPES = {
 }
 
 
+def _floats(value: Any) -> tuple[float, ...]:
+    return tuple(float(item) for item in value or ())
+
+
+def _names_or_none(value: Any) -> tuple[str, ...] | None:
+    """Array entries without the empty ones; None (the default meaning) when none is left."""
+    entries = tuple(str(item) for item in value or () if str(item).strip())
+    return entries or None
+
+
 @dataclass(frozen=True)
 class ParameterSpec:
     """One declared parameter.
@@ -103,6 +110,11 @@ class ParameterSpec:
         Default value; a ``Parameter.Type`` for an array parameter that is unset by default.
     type_
         ``rcl_interfaces/ParameterType`` value.
+    attribute
+        The ``NodeSettings`` attribute holding the value ('' for none: the config file and the
+        robot description, which the node reads itself).
+    convert
+        The value as ``NodeSettings`` holds it, from the parameter's value.
     read_only
         Only settable at start (``--ros-args -p`` or a parameter file).
     integer_range, float_range
@@ -115,6 +127,8 @@ class ParameterSpec:
     default: Any
     type_: int
     description: str
+    attribute: str = ''
+    convert: Callable[[Any], Any] = str
     read_only: bool = False
     integer_range: tuple[int, int] | None = None
     float_range: tuple[float, float] | None = None
@@ -133,7 +147,9 @@ class ParameterSpec:
         return descriptor
 
 
-def _spec(name: str, default: Any, description: str, **options: Any) -> ParameterSpec:
+def _spec(name: str, default: Any, description: str, attribute: str = '', *,
+          convert: Callable[[Any], Any] | None = None, **options: Any) -> ParameterSpec:
+    """A spec whose parameter type (and, for a scalar, conversion) follows from ``default``."""
     if isinstance(default, Parameter.Type):
         type_ = default.value
     elif isinstance(default, list):
@@ -142,7 +158,9 @@ def _spec(name: str, default: Any, description: str, **options: Any) -> Paramete
                  else ParameterType.PARAMETER_STRING_ARRAY)
     else:
         type_ = _TYPES[type(default)]
-    return ParameterSpec(name, default, type_, description, **options)
+    if convert is None:
+        convert = type(default) if not isinstance(default, list) else _floats
+    return ParameterSpec(name, default, type_, description, attribute, convert, **options)
 
 
 CONFIG_FILE_SPEC = _spec(
@@ -157,79 +175,92 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
           'robot_description topic (transient local). A new value is parsed first and rejected '
           'with the reason if it fails.'),
     _spec(PAYLOAD_LINK, '',
-          "Link carrying the payload (default: the config's payload.link); empty: no payload."),
+          "Link carrying the payload (default: the config's payload.link); empty: no payload.",
+          'payload_link'),
     _spec(PAYLOAD_MASS, 0.0,
           "Payload mass in kg (default: the config's). Changes the model at run time.",
-          constraints='finite, >= 0 kg; needs payload.link when > 0'),
+          'payload_mass', constraints='finite, >= 0 kg; needs payload.link when > 0'),
     _spec(PAYLOAD_COM, [0.0, 0.0, 0.0],
           'Payload centre of mass [x, y, z] in m in the payload link frame (default: the '
-          "config's).", constraints='3 finite numbers'),
+          "config's).", 'payload_com', constraints='3 finite numbers'),
     _spec(AUTO_RETUNE, False,
-          'Re-tune the springs (as ~/retune does) whenever a payload.* parameter changes.'),
+          'Re-tune the springs (as ~/retune does) whenever a payload.* parameter changes.',
+          'auto_retune'),
+    _spec(RETUNE_TOLERANCE, 0.0,
+          'Largest residual (N m, N for prismatic joints) a re-tune must reach to succeed; 0: '
+          'none (a re-tune succeeds when it lowers the residual).', 'retune_tolerance',
+          float_range=(0.0, 1e6)),
     _spec(EVALUATE_EVERY, 1,
           'Evaluate and publish for every Nth complete joint state (1: every message).',
-          integer_range=(1, 100000)),
+          'evaluate_every', integer_range=(1, 100000)),
     _spec(MAX_ENTRIES, DEFAULT_MAX_ENTRIES,
           'joint_states messages with more names or positions than this are dropped '
-          '(too_many_entries).', integer_range=(1, 1000000)),
+          '(too_many_entries).', 'max_entries', integer_range=(1, 1000000)),
     _spec(DIAGNOSTICS_PERIOD, 1.0, 'Seconds between two /diagnostics reports.',
-          read_only=True, float_range=(0.01, 3600.0)),
+          'diagnostics_period_s', read_only=True, float_range=(0.01, 3600.0)),
     _spec(STALE_TIMEOUT, 1.0, 'Seconds without joint_states after which the status is STALE.',
-          float_range=(0.001, 3600.0)),
+          'stale_timeout_s', float_range=(0.001, 3600.0)),
     _spec(WARN_FRACTION, DEFAULT_WARN_FRACTION,
           'WARN when abs(residual) of a joint exceeds this fraction of its URDF effort limit.',
-          float_range=(1e-6, 100.0)),
+          'warn_fraction', float_range=(1e-6, 100.0)),
     _spec(ERROR_FRACTION, DEFAULT_ERROR_FRACTION,
           'ERROR when abs(residual) of a joint exceeds this fraction of its URDF effort limit.',
-          float_range=(1e-6, 100.0)),
+          'error_fraction', float_range=(1e-6, 100.0)),
     _spec(WARN_ABSOLUTE, [0.0],
           'Absolute WARN thresholds in N m (N for prismatic joints): one value for all joints or '
           'one per model joint in model order; a value > 0 replaces the fraction-based '
-          'threshold, 0 keeps it.', constraints='1 or n finite numbers'),
+          'threshold, 0 keeps it.', 'warn_absolute', constraints='1 or n finite numbers'),
     _spec(ERROR_ABSOLUTE, [0.0],
-          'Absolute ERROR thresholds, as diagnostics.residual_warn.',
+          'Absolute ERROR thresholds, as diagnostics.residual_warn.', 'error_absolute',
           constraints='1 or n finite numbers'),
     _spec(EFFORT_COMMAND_ENABLED, False,
           'Publish ~/effort_command (std_msgs/Float64MultiArray, the residual torque) as gravity '
-          'feed-forward for a ros2_control JointGroupEffortController.', read_only=True),
+          'feed-forward for a ros2_control JointGroupEffortController.',
+          'effort_command_enabled', read_only=True),
     _spec(EFFORT_COMMAND_JOINTS, MODEL_ORDER,
           "Joint order of ~/effort_command (the controller's joints); [''] (the default) or "
           'only empty names: model order. A joint the model does not have gets 0.',
-          read_only=True),
+          'effort_command_joints', convert=_names_or_none, read_only=True),
     _spec(EFFORT_COMMAND_ON_STALE, ON_STALE_ZERO,
           'What ~/effort_command does when no joint state has been evaluated for stale_timeout '
           's, and at shutdown: zero (publish one zero command, then nothing until fresh input) '
-          'or hold (keep the last command).', constraints='zero | hold'),
+          'or hold (keep the last command).', 'effort_command_on_stale',
+          constraints='zero | hold'),
     _spec(COMMAND_STALE_TIMEOUT, 0.5,
           'Seconds without an evaluated joint state after which ~/effort_command is stale.',
-          float_range=(0.001, 3600.0)),
+          'command_stale_timeout_s', float_range=(0.001, 3600.0)),
     _spec(LOSS_WARN_FRACTION, DEFAULT_LOSS_WARN_FRACTION,
           'WARN when the estimated share of joint_states lost in a report period (gaps in the '
-          'header stamps) exceeds this fraction.', float_range=(0.0, 1.0)),
+          'header stamps) exceeds this fraction.', 'loss_warn_fraction',
+          float_range=(0.0, 1.0)),
     _spec(HOLD_JOINTS, CONFIG_HOLD,
           'Joints held at a fixed value where joint_states omit them, as "name=value" entries '
           "(rad or m), e.g. ['panda_finger_joint1=0.0']; a message naming the joint wins. "
-          "[''] (the default) or only empty entries: the config's robot.hold.", read_only=True,
+          "[''] (the default) or only empty entries: the config's robot.hold.", 'hold_joints',
+          convert=_names_or_none, read_only=True,
           constraints='name=value entries, finite values, actuated model joints'),
     _spec(MARKERS_RATE, 10.0,
           '~/springs (visualization_msgs/MarkerArray) per second, from the latest evaluated '
-          'joint state; 0: off.', read_only=True, float_range=(0.0, 1000.0)),
+          'joint state; 0: off.', 'markers_rate_hz', read_only=True, float_range=(0.0, 1000.0)),
     _spec(MONITOR_RATE, 0.0,
           'Most messages per second on the torque, efficiency and system efficiency topics '
           '(the newest evaluation); 0: every evaluation. ~/effort_command is not decimated.',
-          float_range=(0.0, 100000.0)),
+          'monitor_rate_hz', float_range=(0.0, 100000.0)),
 )
 SPECS_BY_NAME = {spec.name: spec for spec in (CONFIG_FILE_SPEC,) + PARAMETER_SPECS}
+#: The specs whose values make up ``NodeSettings``.
+SETTINGS_SPECS = tuple(spec for spec in PARAMETER_SPECS if spec.attribute)
 
 
 @dataclass(frozen=True)
 class NodeSettings:
-    """The typed values of the parameters (except the config file and the description)."""
+    """The typed values of the parameters (``PARAMETER_SPECS`` gives each one's default)."""
 
     payload_link: str
     payload_mass: float
     payload_com: tuple[float, ...]
     auto_retune: bool
+    retune_tolerance: float
     evaluate_every: int
     max_entries: int
     diagnostics_period_s: float
@@ -240,12 +271,22 @@ class NodeSettings:
     error_absolute: tuple[float, ...]
     effort_command_enabled: bool
     effort_command_joints: tuple[str, ...] | None
-    effort_command_on_stale: str = ON_STALE_ZERO
-    command_stale_timeout_s: float = 0.5
-    loss_warn_fraction: float = DEFAULT_LOSS_WARN_FRACTION
-    hold_joints: tuple[str, ...] | None = None
-    markers_rate_hz: float = 10.0
-    monitor_rate_hz: float = 0.0
+    effort_command_on_stale: str
+    command_stale_timeout_s: float
+    loss_warn_fraction: float
+    hold_joints: tuple[str, ...] | None
+    markers_rate_hz: float
+    monitor_rate_hz: float
+
+    @property
+    def monitor_period_s(self) -> float:
+        """Seconds between two monitoring messages (0: every evaluation)."""
+        return 1.0 / self.monitor_rate_hz if self.monitor_rate_hz > 0.0 else 0.0
+
+
+def default_values() -> dict[str, Any]:
+    """Every parameter's declared default (the payload's before the config gives its own)."""
+    return {spec.name: spec.default for spec in PARAMETER_SPECS}
 
 
 def declare_config_file(node: Node) -> str:
@@ -279,36 +320,8 @@ def parameter_values(node: Node) -> dict[str, Any]:
 
 def read_settings(values: Mapping[str, Any]) -> NodeSettings:
     """Typed settings from parameter values (``parameter_values`` plus proposed changes)."""
-    joints = [str(item) for item in values[EFFORT_COMMAND_JOINTS] or () if item]
-    com = values[PAYLOAD_COM]
-    return NodeSettings(
-        payload_link=str(values[PAYLOAD_LINK]),
-        payload_mass=float(values[PAYLOAD_MASS]),
-        payload_com=tuple(float(item) for item in com) if com is not None else (),
-        auto_retune=bool(values[AUTO_RETUNE]),
-        evaluate_every=int(values[EVALUATE_EVERY]),
-        max_entries=int(values[MAX_ENTRIES]),
-        diagnostics_period_s=float(values[DIAGNOSTICS_PERIOD]),
-        stale_timeout_s=float(values[STALE_TIMEOUT]),
-        warn_fraction=float(values[WARN_FRACTION]),
-        error_fraction=float(values[ERROR_FRACTION]),
-        warn_absolute=tuple(float(item) for item in values[WARN_ABSOLUTE] or ()),
-        error_absolute=tuple(float(item) for item in values[ERROR_ABSOLUTE] or ()),
-        effort_command_enabled=bool(values[EFFORT_COMMAND_ENABLED]),
-        effort_command_joints=tuple(joints) if joints else None,
-        effort_command_on_stale=str(values[EFFORT_COMMAND_ON_STALE]),
-        command_stale_timeout_s=float(values[COMMAND_STALE_TIMEOUT]),
-        loss_warn_fraction=float(values[LOSS_WARN_FRACTION]),
-        hold_joints=_hold_entries(values.get(HOLD_JOINTS)),
-        markers_rate_hz=float(values.get(MARKERS_RATE, 10.0)),
-        monitor_rate_hz=float(values.get(MONITOR_RATE, 0.0)),
-    )
-
-
-def _hold_entries(value: Any) -> tuple[str, ...] | None:
-    """``hold_joints`` without its empty entries; None (the config's hold) when none is left."""
-    entries = tuple(str(item) for item in value or () if str(item).strip())
-    return entries or None
+    return NodeSettings(**{spec.attribute: spec.convert(values[spec.name])
+                           for spec in SETTINGS_SPECS})
 
 
 def parse_hold_joints(entries: Sequence[str]) -> dict[str, float]:
@@ -387,101 +400,24 @@ def validate_effort_command(settings: NodeSettings) -> None:
                          f'{settings.effort_command_on_stale!r}')
 
 
-# -- a parameter change, validated as a whole ----------------------------------------------------
+def validate_thresholds(settings: NodeSettings) -> None:
+    """Check the residual thresholds as far as no model is needed (finite, lengths agree).
 
+    The count of joints is checked against the model when there is one (``plan_change``).
 
-@dataclass(frozen=True)
-class ParameterChange:
-    """A parameter change that passed every check: what the node applies.
-
-    Attributes
-    ----------
-    settings
-        The settings after the change.
-    payload
-        The payload after the change (None: no payload).
-    model
-        The new model when the change needs one (a robot description or a payload), else None.
-    description
-        The robot description text the new model was built from (None: not changed).
-    thresholds
-        New residual thresholds for the model in use when they changed (None: unchanged or a
-        new model, which brings its own).
+    Raises
+    ------
+    ValueError
+        With a reason naming the parameter and the value.
     """
+    count = max(len(settings.warn_absolute), len(settings.error_absolute), 1)
+    residual_thresholds([math.inf] * count, warn_fraction=settings.warn_fraction,
+                        error_fraction=settings.error_fraction,
+                        warn_absolute=settings.warn_absolute,
+                        error_absolute=settings.error_absolute)
 
-    settings: NodeSettings
-    payload: Payload | None
-    model: BalanceModel | None = None
-    description: str | None = None
-    thresholds: ResidualThresholds | None = None
 
-
-def plan_change(changed: Mapping[str, Any], values: Mapping[str, Any], *,
-                config: BalanceConfig, active: ActiveModel | None,
-                description_text: str | None,
-                build_model: Callable[[str, str, Payload | None], BalanceModel]
-                ) -> ParameterChange | str:
-    """Validate a change of parameters as a whole; return what to apply or why it is rejected.
-
-    Parameters
-    ----------
-    changed
-        The node's parameters being set, by name, with their new values.
-    values
-        Every parameter's current value (``parameter_values``).
-    config
-        The node's config (a robot description parameter is refused when it sets robot.urdf).
-    active
-        The model in use (None: none yet).
-    description_text
-        The robot description the model in use was built from (None: not from one).
-    build_model
-        ``build_model(urdf_xml, source, payload)``: a model of the config's springs on a robot
-        description (raising ``SpringBalanceError``; refusing non-finite outputs).
-    """
-    merged = dict(values)
-    merged.update(changed)
-    settings = read_settings(merged)
-    new_description = changed.get(ROBOT_DESCRIPTION)
-    if new_description and config.urdf_path is not None:
-        return (f'robot_description is not used: {config.source} sets robot.urdf '
-                f'({config.urdf_path})')
-    link_names = None if active is None or new_description else active.link_names
-    try:
-        payload = validate_payload(settings, link_names)
-        validate_effort_command(settings)
-    except ValueError as err:
-        return str(err)
-
-    new_model = None
-    description = None
-    if new_description and new_description != description_text:
-        description = new_description
-        try:
-            new_model = build_model(new_description, DESCRIPTION_PARAMETER_SOURCE, payload)
-        except SpringBalanceError as err:
-            return f'robot_description rejected, previous model kept: {err}'
-    elif active is not None and any(name in changed for name in PAYLOAD_PARAMETERS):
-        if payload != active.model.robot.payload:
-            try:
-                new_model = active.model.with_payload(payload)
-            except SpringBalanceError as err:
-                return f'payload rejected: {err}'
-            problem = output_problem(new_model, active)
-            if problem:
-                named = [name for name in PAYLOAD_PARAMETERS if name in changed]
-                return f'{", ".join(named)}: {problem}'
-    threshold_model = new_model if new_model is not None else (
-        None if active is None else active.model)
-    thresholds = None
-    if threshold_model is not None and any(name in changed for name in THRESHOLD_PARAMETERS):
-        limits = [joint.effort_limit for joint in threshold_model.robot.actuated_joints]
-        try:
-            thresholds = residual_thresholds(
-                limits, warn_fraction=settings.warn_fraction,
-                error_fraction=settings.error_fraction,
-                warn_absolute=settings.warn_absolute, error_absolute=settings.error_absolute)
-        except ValueError as err:
-            return str(err)
-    return ParameterChange(settings, payload, new_model, description,
-                           None if new_model is not None else thresholds)
+def validate_settings(settings: NodeSettings) -> None:
+    """Every check of the settings that needs no model (``ValueError`` naming the parameter)."""
+    validate_effort_command(settings)
+    validate_thresholds(settings)

@@ -21,7 +21,8 @@ rclpy is unsafe), so the optimiser never holds the node's GIL and the executor g
 and evaluating joint states with the old model at full rate; its inputs and outcome are plain
 picklable data (the model, the payload, the workspace), never the node. ``as_rclpy_future``
 hands the outcome back as an rclpy ``Future`` that an ``async`` callback awaits. A
-``RetuneJob`` is what one re-tune works on (``retune_job`` says why there is none) and
+``RetuneJob`` is what one re-tune works on (``retune_job`` raises ``RetuneRefused`` saying why
+there is none) and
 ``still_current`` drops an outcome whose model or payload changed meanwhile; the node then swaps
 the model on the executor thread, between two messages.
 
@@ -85,7 +86,8 @@ class RetuneOutcome:
 
 
 def retune_springs(model: BalanceModel, payload: Payload | None,
-                   workspace_deg: Mapping[str, tuple[float, float]]) -> RetuneOutcome:
+                   workspace_deg: Mapping[str, tuple[float, float]], *,
+                   tolerance: float | None = None) -> RetuneOutcome:
     """Re-tune the adjustable parameters of ``model``'s springs for ``payload``.
 
     Thread-safe with respect to ``model``: the work is done on a new robot carrying ``payload``
@@ -100,10 +102,12 @@ def retune_springs(model: BalanceModel, payload: Payload | None,
     workspace_deg
         Joint ranges in degrees over which the balance is checked (the config's ``workspace``;
         URDF limits for the joints it does not name).
+    tolerance
+        Largest acceptable ``abs(residual)``, N m (``retune.tolerance``; None: none).
     """
     try:
         loaded = model.with_payload(payload)
-        result = retune(loaded, payload, workspace_deg=workspace_deg)
+        result = retune(loaded, payload, workspace_deg=workspace_deg, tolerance=tolerance)
         return RetuneOutcome(True, result.summary(), loaded.with_springs(result.springs), result)
     except DesignError as err:
         best = err.best if isinstance(err.best, RetuneResult) else None
@@ -115,23 +119,33 @@ def retune_springs(model: BalanceModel, payload: Payload | None,
 # -- one re-tune: what it works on, and whether its outcome still applies ----------------------
 
 
+class RetuneRefused(Exception):  # noqa: N818 -- a refusal, answered to the caller
+    """No re-tune can start now; the message is the answer (``NO_MODEL_YET``, ...)."""
+
+
 @dataclass(frozen=True)
 class RetuneJob:
-    """What one re-tune works on: the model in use, the payload and the workspace."""
+    """What one re-tune works on: the model in use, the payload, the workspace, the tolerance."""
 
     model: BalanceModel
     payload: Payload | None
     workspace_deg: Mapping[str, tuple[float, float]]
+    tolerance: float | None = None
 
     def arguments(self) -> tuple[BalanceModel, Payload | None, dict[str, tuple[float, float]]]:
-        """The arguments of ``retune_springs`` (plain picklable data) for this job."""
+        """The positional arguments of ``retune_springs`` (plain picklable data)."""
         return self.model, self.payload, dict(self.workspace_deg)
+
+    def run(self, pool: RetunePool, function: Callable[..., RetuneOutcome] = retune_springs
+            ) -> concurrent.futures.Future:
+        """``function`` (``retune_springs``) for this job in ``pool``'s worker process."""
+        return pool.submit(function, *self.arguments(), tolerance=self.tolerance)
 
 
 def retune_job(model: BalanceModel | None, payload: Payload | None,
                workspace_deg: Mapping[str, tuple[float, float]], *,
-               running: bool) -> RetuneJob | RetuneOutcome:
-    """What to re-tune now, or the failed outcome saying why nothing can be.
+               running: bool, tolerance: float | None = None) -> RetuneJob:
+    """What to re-tune now.
 
     Parameters
     ----------
@@ -142,13 +156,20 @@ def retune_job(model: BalanceModel | None, payload: Payload | None,
     workspace_deg
         The config's workspace.
     running
-        Whether another re-tune is running (answered with :data:`RETUNE_RUNNING`).
+        Whether another re-tune is running.
+    tolerance
+        ``retune.tolerance`` (None: none).
+
+    Raises
+    ------
+    RetuneRefused
+        With :data:`NO_MODEL_YET` or :data:`RETUNE_RUNNING`.
     """
     if model is None:
-        return RetuneOutcome(False, NO_MODEL_YET)
+        raise RetuneRefused(NO_MODEL_YET)
     if running:
-        return RetuneOutcome(False, RETUNE_RUNNING)
-    return RetuneJob(model, payload, workspace_deg)
+        raise RetuneRefused(RETUNE_RUNNING)
+    return RetuneJob(model, payload, workspace_deg, tolerance)
 
 
 def still_current(job: RetuneJob, outcome: RetuneOutcome, *, model: BalanceModel | None,
@@ -229,9 +250,9 @@ class RetunePool:
         """Start the worker process now, in the background (its imports take 1.5-2.5 s)."""
         self.submit(_nothing)
 
-    def submit(self, function: Callable[..., ResultT], *arguments: Any
+    def submit(self, function: Callable[..., ResultT], *arguments: Any, **keywords: Any
                ) -> concurrent.futures.Future:
-        """Run ``function(*arguments)`` in the worker (both picklable; a module-level function).
+        """Run ``function(*arguments, **keywords)`` in the worker (picklable; module-level).
 
         A worker that died (killed, out of memory) makes the future fail with
         ``BrokenProcessPool``; the next ``submit`` starts a new one.
@@ -239,12 +260,12 @@ class RetunePool:
         self.start()
         assert self._pool is not None
         try:
-            return self._pool.submit(function, *arguments)
+            return self._pool.submit(function, *arguments, **keywords)
         except concurrent.futures.process.BrokenProcessPool:
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None
             self.start()
-            return self._pool.submit(function, *arguments)
+            return self._pool.submit(function, *arguments, **keywords)
 
     def shutdown(self) -> None:
         """End the worker now, a running re-tune included (its outcome is dropped)."""

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from spring_balance_ros.node.active_model import ActiveModel
 from spring_balance_ros.node.messages import EffortCommandLayout
 from spring_balance_ros.node.parameters import ON_STALE_ZERO
 
@@ -55,6 +56,12 @@ class EffortCommandGuard:
         self._live_since: float | None = None
         self._last_at = 0.0
 
+    def configure(self, *, stale_timeout_s: float, on_stale: str) -> bool:
+        """Take new settings; True if ``check_period_s`` changed (restart the timer)."""
+        changed = stale_timeout_s != self.stale_timeout_s
+        self.stale_timeout_s, self.on_stale = stale_timeout_s, on_stale
+        return changed
+
     @property
     def check_period_s(self) -> float:
         """How often the node's timer calls ``check_stale``."""
@@ -77,14 +84,36 @@ class EffortCommandGuard:
             self._live_since = now
 
     def check_stale(self, layout: EffortCommandLayout | None, joint_count: int,
-                    now: float) -> float | None:
-        """Zero a stale live command (``on_stale: zero``); the silence (s) if it did, else None."""
+                    now: float) -> str | None:
+        """Zero a stale live command (``on_stale: zero``); what to log if it did, else None."""
         if self._live_since is None or not self.zeroes_when_stale:
             return None
         silence = now - self._last_at
         if silence <= self.stale_timeout_s or not self.zero(layout, joint_count):
             return None
-        return silence
+        return (f'no joint state evaluated for {silence:.3f} s (stale_timeout '
+                f'{self.stale_timeout_s:g} s): published a zero ~/effort_command; the next '
+                f'evaluated joint state resumes it')
+
+    def shutdown(self, active: ActiveModel | None, logger: Any, ack_timeout: Any) -> bool:
+        """Publish the zero command of a node going down (``on_stale: zero``); True if sent.
+
+        Waits up to ``ack_timeout`` (an rclpy ``Duration``) for reliable subscribers to
+        acknowledge it; says what happened on ``logger``. Never raises: destroying goes on.
+        """
+        try:
+            if (active is None or not self.live or not self.zeroes_when_stale
+                    or not self.zero(active.effort_command, len(active.model.joint_names))):
+                return False
+            self.publisher.wait_for_all_acked(ack_timeout)
+            logger.info('shutdown: published a zero ~/effort_command')
+            return True
+        except Exception as err:  # noqa: BLE001 -- destroying goes on
+            try:
+                logger.warning(f'shutdown: no zero ~/effort_command: {err}')
+            except Exception:  # noqa: BLE001
+                pass
+            return False
 
     def zero(self, layout: EffortCommandLayout | None, joint_count: int) -> bool:
         """Publish one zero command (in the controller's order); True if sent."""

@@ -37,6 +37,7 @@ from spring_balance_ros.node.effort_guard import EffortCommandGuard
 from spring_balance_ros.node.fast_path import JointStateSource, MessageRejected
 from spring_balance_ros.node.input_loss import InputLossEstimator
 from spring_balance_ros.node.monitoring import BurstEntry, MonitorDecimator
+from spring_balance_ros.node.parameters import NodeSettings
 from spring_balance_ros.node.throttle import ReasonThrottle
 
 #: Drop reason of an evaluation with a non-finite output (never published).
@@ -76,6 +77,14 @@ class JointStatePipeline:
         self._publish_now = publish_now
         self._throttle = ReasonThrottle()
         self._complete_count = 0
+
+    def configure(self, settings: NodeSettings) -> None:
+        """Take the settings of an accepted parameter change."""
+        self.decimator.set_rate(settings.monitor_rate_hz)
+        self.evaluate_every = settings.evaluate_every
+        self.loss.pause_ns = settings.stale_timeout_s * 1e9
+        if self.merger is not None:
+            self.merger.max_entries = settings.max_entries
 
     def process(self, source: JointStateSource, message: Any) -> None:
         """Take one message of ``source`` (typed or raw) through the pipeline."""

@@ -14,28 +14,22 @@
 
 """``SpringBalanceNode``: joint_states in; torques, efficiency, attachments and diagnostics out.
 
-Each complete joint state ``q`` (merged by joint name) is evaluated with the core: gravity
-``tau_g(q)``, spring ``tau_s(q)`` and residual ``tau_r = tau_g - tau_s`` torques and the rest,
-as ``BalanceModel.evaluate`` gives them; the node adds no physics. This module wires rclpy
-publishers, timers, the service and the parameters to the collaborators that hold the state,
-each with its own tests: ``JointStatePipeline`` (the hot path, fed by ``JointStateSource``),
-``MonitorDecimator`` and ``MonitoringSender`` (``monitor_rate_hz``), ``EffortCommandGuard`` (no
-stale torque left on a controller), ``RetuneCoordinator`` (``~/retune`` in a worker process) and
-``SpringMarkerPublisher`` (``~/springs``). The model is one immutable ``ActiveModel``, replaced as
-a whole between two messages. Every callback catches every exception (``callback errors`` in
-diagnostics), so no message stops the executor. Topics, parameters, behaviour: docs/node.md.
+Each complete joint state ``q`` is evaluated by the core (``tau_r = tau_g - tau_s`` and the rest,
+``BalanceModel.evaluate``); the node adds no physics. This module wires rclpy publishers, timers,
+the service and the parameters to the collaborators that hold the state: ``JointStatePipeline``
+(the hot path), ``ModelInUse``, ``MonitorDecimator``, ``EffortCommandGuard``,
+``RetuneCoordinator`` and ``SpringMarkerPublisher``. Every callback catches every exception
+(``callback errors`` in diagnostics), so no message stops the executor. See docs/node.md.
 """
 
 from __future__ import annotations
 
 import copy
-from dataclasses import replace
 from pathlib import Path
 import time
 from typing import Any, Callable, Sequence
 
 from diagnostic_msgs.msg import DiagnosticArray
-import numpy as np
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.duration import Duration
@@ -49,12 +43,10 @@ from visualization_msgs.msg import MarkerArray
 
 from spring_balance_ros import resources
 from spring_balance_ros.core import (
-    BalanceConfig, BalanceModel, ConfigError, load_config, Payload, SpringBalanceError)
+    BalanceConfig, BalanceModel, ConfigError, load_config, Payload)
 from spring_balance_ros.interface.markers import SPRINGS
 from spring_balance_ros.node import parameters as params
-from spring_balance_ros.node.active_model import (
-    build_active_model, new_merger, output_problem, payload_text)
-from spring_balance_ros.node.diagnostics import balance_report, BalanceReport, BalanceStatistics
+from spring_balance_ros.node.diagnostics import BalanceReport, BalanceStatistics
 from spring_balance_ros.node.effort_guard import EffortCommandGuard
 from spring_balance_ros.node.fast_path import JointStateSource
 from spring_balance_ros.node.input_loss import InputLossEstimator
@@ -62,14 +54,13 @@ from spring_balance_ros.node.joint_state_pipeline import JointStatePipeline
 from spring_balance_ros.node.messages import (
     attachments_string, diagnostic_array, SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
 from spring_balance_ros.node.model_change import ParameterRejected, plan_change
+from spring_balance_ros.node.model_in_use import ModelInUse
 from spring_balance_ros.node.monitoring import MonitorDecimator, MonitoringSender
 from spring_balance_ros.node.qos import (
     JOINT_STATES_QOS, LATCHED_QOS, OUTPUT_QOS, QUIET_PUBLISHER_EVENTS, RETUNE_QOS)
 from spring_balance_ros.node.retune_coordinator import RetuneCoordinator, RetuneRequest
 from spring_balance_ros.node.retuning import RetuneOutcome, RetunePool
 from spring_balance_ros.node.spring_markers import SpringMarkerPublisher
-
-__all__ = ['default_config_path', 'LATCHED_QOS', 'NODE_NAME', 'OUTPUT_QOS', 'SpringBalanceNode']
 
 NODE_NAME = 'spring_balance'
 JOINT_STATES_TOPIC = 'joint_states'
@@ -105,28 +96,25 @@ class SpringBalanceNode(Node):
 
     Raises
     ------
-    ConfigError
-        A config file, payload or robot description that cannot be used at start.
-    rclpy.exceptions.ParameterException
-        A parameter override outside its descriptor's range or of the wrong type.
+    ConfigError, rclpy.exceptions.ParameterException
+        A config, payload, description or parameter override that cannot be used at start.
     """
 
     def __init__(self, *, coroutine_services: bool = True, **node_options: Any) -> None:
         super().__init__(NODE_NAME, **node_options)
         try:
-            self._start_settings()
+            config, payload, hold = self._start_settings()
             self._start_outputs()
+            self._in_use = ModelInUse(config, self._settings, hold, payload,
+                                      pipeline=self._pipeline, markers=self.spring_markers,
+                                      logger=self.get_logger())
             self._start_model()
             self._start_inputs(coroutine_services)
         except BaseException:
             self.destroy_node()
             raise
 
-    def _start_settings(self) -> None:
-        self._description_error: str | None = None
-        self._description_text: str | None = None
-        #: A description refused while there was no model: parsed again on a payload change.
-        self._refused_description: str | None = None
+    def _start_settings(self) -> tuple[BalanceConfig, Payload | None, dict[str, float]]:
         self.last_report: BalanceReport | None = None
         self.retunes = RetuneCoordinator(
             current=self._retune_request, apply=self._apply_retune, log=self.get_logger().info,
@@ -135,15 +123,16 @@ class SpringBalanceNode(Node):
         self._notes = () if config_file else (EXAMPLE_ARM_NOTE,)
         for note in self._notes:
             self.get_logger().warning(note)
-        self.config: BalanceConfig = load_config(config_file or str(default_config_path()))
-        self._settings = settings = params.declare_parameters(self, self.config.payload)
+        config = load_config(config_file or str(default_config_path()))
+        self._settings = settings = params.declare_parameters(self, config.payload)
         try:
-            self._payload = params.validate_payload(settings, None)
+            payload = params.validate_payload(settings, None)
             params.validate_settings(settings)
-            self._hold = (dict(self.config.hold) if settings.hold_joints is None
-                          else params.parse_hold_joints(settings.hold_joints))
+            hold = (dict(config.hold) if settings.hold_joints is None
+                    else params.parse_hold_joints(settings.hold_joints))
         except ValueError as err:
             raise ConfigError(f'parameters: {err}') from err
+        return config, payload, hold
 
     def _start_outputs(self) -> None:
         settings = self._settings
@@ -178,21 +167,15 @@ class SpringBalanceNode(Node):
                           self._guarded('diagnostics', self.publish_diagnostics))
 
     def _start_model(self) -> None:
-        description = str(self.get_parameter(params.ROBOT_DESCRIPTION).value)
-        if self.config.urdf_path is not None:
-            self._install_model(self._build_model(None, None, self._payload),
-                                str(self.config.urdf_path))
-        elif description:
-            source = params.DESCRIPTION_PARAMETER_SOURCE
-            self._install_model(self._build_model(description, source, self._payload), source)
-            self._description_text = description
-        else:
+        in_use = self._in_use
+        if not in_use.start(str(self.get_parameter(params.ROBOT_DESCRIPTION).value)):
             subscription = self.create_subscription(
-                String, ROBOT_DESCRIPTION_TOPIC,
-                self._guarded('robot_description', self._on_robot_description), LATCHED_QOS)
-            self.get_logger().info(f'{self.config.source} has no robot.urdf: waiting for '
+                String, ROBOT_DESCRIPTION_TOPIC, self._guarded(
+                    'robot_description', lambda message: in_use.load_description(
+                        message.data, DESCRIPTION_TOPIC_SOURCE)), LATCHED_QOS)
+            self.get_logger().info(f'{in_use.config.source} has no robot.urdf: waiting for '
                                    f'{subscription.topic_name}')
-        self._attachments_publisher.publish(attachments_string(self.config.springs))
+        self._attachments_publisher.publish(attachments_string(in_use.config.springs))
 
     def _start_inputs(self, coroutine_services: bool) -> None:
         self.joint_states = JointStateSource()
@@ -236,24 +219,28 @@ class SpringBalanceNode(Node):
     # -- public API -------------------------------------------------------------------------
 
     @property
+    def config(self) -> BalanceConfig:
+        """The balance config in use (after a re-tune, with the re-tuned springs)."""
+        return self._in_use.config
+
+    @property
     def model(self) -> BalanceModel | None:
         """The model in use (None while waiting for a robot description)."""
-        active = self._pipeline.active
-        return None if active is None else active.model
+        return self._in_use.model
 
     @property
     def payload(self) -> Payload | None:
         """The payload of the parameters ``payload.*`` (None: no payload)."""
-        return self._payload
+        return self._in_use.payload
 
     @property
     def description_error(self) -> str | None:
         """Why the latest robot description was rejected (None if it was not)."""
-        return self._description_error
+        return self._in_use.description_error
 
     @property
     def messages_received(self) -> int:
-        """Joint states taken from the subscription since the start (good, bad or skipped)."""
+        """Joint states taken since the start (good, bad or skipped)."""
         return self._statistics.total_received
 
     @property
@@ -286,91 +273,21 @@ class SpringBalanceNode(Node):
         Joint values merged so far are kept for joints of the same name.
         """
         previous = self._pipeline.active
-        self._install_model(model, source or (previous.source if previous else 'replaced'))
+        self._in_use.install(model, source or (previous.source if previous else 'replaced'))
         if previous is None or previous.model.springs != model.springs:
             self._attachments_publisher.publish(attachments_string(model.springs))
 
     def publish_diagnostics(self) -> BalanceReport:
         """Close the current report period and publish it now (the timer does this)."""
-        now, active, pipeline = time.monotonic(), self._pipeline.active, self._pipeline
-        summary = None if active is None else replace(
-            active.summary, missing_joints=pipeline.merger.missing_joints,
-            evaluate_every=self._settings.evaluate_every, last_retune=self.retunes.status(now))
-        warnings = () if active is None else active.warnings
-        if self.retunes.auto_failure:
-            warnings += (f'auto_retune failed, springs unchanged: {self.retunes.auto_failure}',)
-        report = balance_report(
-            self._statistics.take_window(now), model=summary,
-            thresholds=None if active is None else active.thresholds,
-            stale_timeout_s=self._settings.stale_timeout_s,
-            description_error=self._description_error, warnings=warnings,
-            loss=pipeline.loss.take_window(), loss_warn_fraction=self._settings.loss_warn_fraction,
-            notices=self._notes)
+        now = time.monotonic()
+        report = self._in_use.report(now, self.retunes, notices=self._notes)
+        active = self._pipeline.active
         self._diagnostics_publisher.publish(diagnostic_array(
             report, name=f'{self.get_name()}: balance',
             hardware_id='' if active is None else str(active.model.robot.base_model.name),
             stamp=self.get_clock().now().to_msg()))
         self.last_report = report
         return report
-
-    # -- model ------------------------------------------------------------------------------
-
-    def _latest_positions(self, model: BalanceModel) -> np.ndarray | None:
-        """The merged positions, when every joint is known and the joints are ``model``'s."""
-        merger = self._pipeline.merger
-        if merger is None or not merger.complete or self.model.joint_names != model.joint_names:
-            return None
-        return np.array(merger.positions, dtype=float)
-
-    def _build_model(self, urdf_xml: str | None, source: str | None,
-                     payload: Payload | None) -> BalanceModel:
-        """A model of the config's springs on the given robot (ConfigError if not finite)."""
-        model = self.config.with_payload(payload).build_model(urdf_xml, source=source)
-        problem = output_problem(model, self._latest_positions(model))
-        if problem:
-            raise ConfigError(f'{source or self.config.source} with payload '
-                              f'{payload_text(payload)}: {problem}')
-        return model
-
-    def _install_model(self, model: BalanceModel, source: str) -> None:
-        log, pipeline = self.get_logger(), self._pipeline
-        for note in model.robot.notes:  # no static torque depends on it: logged, not a WARN
-            log.warning(f'{source}: {note}')
-        active = build_active_model(model, source, settings=self._settings, hold=self._hold)
-        held = active.summary.held_joints
-        merger = new_merger(model, settings=self._settings, held=held, previous=pipeline.merger)
-        self._statistics.set_joint_count(len(model.joint_names), time.monotonic())
-        pipeline.active, pipeline.merger = active, merger
-        self._refused_description = None
-        if self.spring_markers is not None:
-            self.spring_markers.start_model(model, self.config.workspace_deg)
-        for warning in active.warnings:
-            log.warning(warning)
-        log.info(f'model from {source}: joints {", ".join(model.joint_names)}; springs '
-                 f'{", ".join(model.spring_names) or "none"}; payload {active.summary.payload}'
-                 + (f'; held {", ".join(f"{name}={value:g}" for name, value in held.items())}'
-                    if held else ''))
-
-    def _on_robot_description(self, message: String) -> None:
-        if self.model is not None and message.data == self._description_text:
-            self._description_error = None  # the latest description is the one in use
-        else:
-            self._load_description(message.data, DESCRIPTION_TOPIC_SOURCE)
-
-    def _load_description(self, text: str, source: str) -> None:
-        """Parse a new description; keep the old model (and say why) if it fails."""
-        try:
-            model = self._build_model(text, source, self._payload)
-        except SpringBalanceError as err:
-            self._description_error = str(err)
-            kept = 'keeping the previous model' if self.model is not None else 'no model yet'
-            if self.model is None:
-                self._refused_description = text
-            self.get_logger().error(f'rejected the robot description from {source} ({kept}): '
-                                    f'{err}')
-            return
-        self._description_error, self._description_text = None, text
-        self._install_model(model, source)
 
     # -- joint states -----------------------------------------------------------------------
 
@@ -417,32 +334,19 @@ class SpringBalanceNode(Node):
             self._guarded('stale_effort_command', self._on_stale_timer))
 
     def _on_stale_timer(self) -> None:
-        active, guard = self._pipeline.active, self._effort_guard
-        silence = guard.check_stale(None if active is None else active.effort_command,
-                                    0 if active is None else len(active.model.joint_names),
-                                    time.monotonic())
-        if silence is not None:
-            self.get_logger().warning(
-                f'no joint state evaluated for {silence:.3f} s (stale_timeout '
-                f'{guard.stale_timeout_s:g} s): published a zero ~/effort_command; the next '
-                f'evaluated joint state resumes it')
+        active = self._pipeline.active
+        said = self._effort_guard.check_stale(
+            None if active is None else active.effort_command,
+            0 if active is None else len(active.model.joint_names), time.monotonic())
+        if said is not None:
+            self.get_logger().warning(said)
 
     def destroy_node(self) -> None:
         """Zero the effort command (``on_stale: zero``), end the re-tune worker, destroy."""
-        guard = getattr(self, '_effort_guard', None)
-        pipeline = getattr(self, '_pipeline', None)
-        active = None if pipeline is None else pipeline.active
-        try:
-            if (guard is not None and active is not None and guard.live
-                    and guard.zeroes_when_stale and self.context.ok()
-                    and guard.zero(active.effort_command, len(active.model.joint_names))):
-                guard.publisher.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_TIMEOUT_S))
-                self.get_logger().info('shutdown: published a zero ~/effort_command')
-        except Exception as err:  # noqa: BLE001 -- destroying goes on
-            try:
-                self.get_logger().warning(f'shutdown: no zero ~/effort_command: {err}')
-            except Exception:  # noqa: BLE001
-                pass
+        guard, pipeline = getattr(self, '_effort_guard', None), getattr(self, '_pipeline', None)
+        if guard is not None and pipeline is not None and self.context.ok():
+            guard.shutdown(pipeline.active, self.get_logger(),
+                           Duration(seconds=SHUTDOWN_ACK_TIMEOUT_S))
         if getattr(self, 'retunes', None) is not None:
             self.retunes.shutdown()
         super().destroy_node()
@@ -451,11 +355,11 @@ class SpringBalanceNode(Node):
 
     def _retune_request(self) -> RetuneRequest:
         tolerance = self._settings.retune_tolerance
-        return RetuneRequest(self.model, self._payload, self.config.workspace_deg,
+        return RetuneRequest(self.model, self.payload, self.config.workspace_deg,
                              tolerance if tolerance > 0.0 else None)
 
     def _apply_retune(self, outcome: RetuneOutcome) -> None:
-        self.config = self.config.with_springs(outcome.model.springs)
+        self._in_use.config = self.config.with_springs(outcome.model.springs)
         self.replace_model(outcome.model)
 
     async def _on_retune(self, request: Trigger.Request, response: Trigger.Response
@@ -489,32 +393,17 @@ class SpringBalanceNode(Node):
         """Validate a change as a whole (``plan_change``; ParameterRejected) and apply it."""
         if not changed:
             return
-        active, pipeline = self._pipeline.active, self._pipeline
+        model, active = self._in_use, self._pipeline.active
         plan = plan_change(
             changed, params.parameter_values(self), config=self.config, active=active,
-            latest=None if active is None else self._latest_positions(active.model),
-            description_text=self._description_text, build_model=self._build_model)
-        settings, previous = plan.settings, self._settings
-        payload_changed = plan.payload != self._payload
-        self._settings, self._payload = settings, plan.payload
-        pipeline.decimator.set_rate(settings.monitor_rate_hz)
-        pipeline.evaluate_every = settings.evaluate_every
-        pipeline.loss.pause_ns = settings.stale_timeout_s * 1e9
-        if pipeline.merger is not None:
-            pipeline.merger.max_entries = settings.max_entries
-        if self._effort_guard is not None:
-            self._effort_guard.on_stale = settings.effort_command_on_stale
-            self._effort_guard.stale_timeout_s = settings.command_stale_timeout_s
-            if settings.command_stale_timeout_s != previous.command_stale_timeout_s:
-                self._start_stale_timer()
-        if active is not None and plan.thresholds is not None:
-            pipeline.active = replace(active, thresholds=plan.thresholds, threshold_warning=None)
-        if plan.model is not None:
-            if plan.description is not None:
-                self._description_text, self._description_error = plan.description, None
-            self._install_model(plan.model, params.DESCRIPTION_PARAMETER_SOURCE
-                                if plan.description is not None else active.source)
-        elif payload_changed and active is None and self._refused_description:
-            self._load_description(self._refused_description, DESCRIPTION_TOPIC_SOURCE)
+            latest=None if active is None else model.latest_positions(active.model),
+            description_text=model.description_text, build_model=model.build)
+        self._settings = settings = plan.settings
+        self._pipeline.configure(settings)
+        if self._effort_guard is not None and self._effort_guard.configure(
+                stale_timeout_s=settings.command_stale_timeout_s,
+                on_stale=settings.effort_command_on_stale):
+            self._start_stale_timer()
+        payload_changed = model.apply(plan, description_source=DESCRIPTION_TOPIC_SOURCE)
         if payload_changed and settings.auto_retune and self.model is not None:
             self.retunes.request_auto(self.executor)

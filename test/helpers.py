@@ -200,3 +200,8 @@ def held_retune(model: Any, payload: Any, workspace_deg: Any, *, tolerance: Any 
 def float32(values: Sequence[float]) -> list[float]:
     """The values rounded to ColorRGBA's single precision, as deserialising gives them back."""
     return np.asarray(values, dtype=np.float32).astype(float).tolist()
+
+
+def tolerance_seen(model: Any, payload: Any, workspace_deg: Any, *, tolerance: Any = None) -> Any:
+    """What a re-tune in the worker process is given as ``tolerance`` (``RetuneJob.run``)."""
+    return tolerance

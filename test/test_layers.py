@@ -14,6 +14,8 @@
 
 """The package's layers: ``core <- interface <- {node, bag, design} <- cli``, nothing upward.
 
+No two modules import each other, directly or through others (inside a part too).
+
 Checked twice: statically, on the import statements of every module's source (an import added
 anywhere, even inside a function, fails here), and at run time, in a fresh interpreter, on what
 importing a package really loads (``sys.modules``). The core and the interface load no ROS:
@@ -186,6 +188,80 @@ def test_an_upward_or_crossing_import_is_seen(tmp_path, where, statement):
         modules.append((module, target))
     problems = layer_violations(modules)
     assert len(problems) == 1 and problems[0].startswith(module_name(SOURCE / where))
+
+
+# -- no import cycle between any two modules --------------------------------------------------
+
+
+def import_graph(modules: list[tuple[str, Path]]) -> dict[str, set[str]]:
+    """Module -> the package's modules it imports, from every import statement.
+
+    ``TYPE_CHECKING`` and function-level imports count: a cycle hidden from the interpreter is
+    still one for a reader.
+    """
+    names = {module for module, _ in modules}
+    graph = {}
+    for module, path in modules:
+        imported = imported_modules(path.read_text(), module,
+                                    is_package=path.name == '__init__.py')
+        graph[module] = {target for target in imported if target in names and target != module}
+    return graph
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    cycles = []
+
+    def visit(module: str) -> None:
+        index[module] = low[module] = len(index)
+        stack.append(module)
+        for target in sorted(graph[module]):
+            if target not in index:
+                visit(target)
+                low[module] = min(low[module], low[target])
+            elif target in stack:
+                low[module] = min(low[module], index[target])
+        if low[module] == index[module]:
+            component = []
+            while True:
+                member = stack.pop()
+                component.append(member)
+                if member == module:
+                    break
+            if len(component) > 1:
+                cycles.append(sorted(component))
+
+    for module in sorted(graph):
+        if module not in index:
+            visit(module)
+    return sorted(cycles)
+
+
+def test_no_import_cycle_between_any_two_modules():
+    assert import_cycles(import_graph(source_modules())) == []
+
+
+def test_an_import_cycle_is_seen():
+    """The check above can fail: on a synthetic graph, and on the package with one import added.
+
+    ``node/parameters.py`` importing ``node/active_model.py`` back under ``TYPE_CHECKING`` (the
+    cycle there was before) is found, as is a three-module ring.
+    """
+    ring = {'a': {'b'}, 'b': {'c'}, 'c': {'a'}, 'd': {'a'}}
+    assert import_cycles(ring) == [['a', 'b', 'c']]
+    assert import_cycles({'a': {'b'}, 'b': set()}) == []
+    graph = import_graph(source_modules())
+    importer, imported = f'{PACKAGE}.node.parameters', f'{PACKAGE}.node.active_model'
+    assert importer in graph[imported]  # the real edge the added one closes a cycle with
+    source = (SOURCE / 'node' / 'parameters.py').read_text() + (
+        '\nfrom typing import TYPE_CHECKING\nif TYPE_CHECKING:\n'
+        '    from spring_balance_ros.node.active_model import ActiveModel\n')
+    graph[importer] |= {target for target in imported_modules(source, importer)
+                        if target in graph}
+    assert import_cycles(graph) == [[imported, importer]]
 
 
 # -- at run time: what importing really loads ------------------------------------------------

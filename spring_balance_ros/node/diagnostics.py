@@ -426,6 +426,34 @@ def _residual_verdict(window: StatisticsWindow, model: ModelSummary,
     return level, parts
 
 
+def _input_verdict(window: StatisticsWindow, model: ModelSummary,
+                   thresholds: ResidualThresholds | None) -> tuple[int, list[str]]:
+    """The level and reasons of a period with a model and fresh input."""
+    level, parts = LEVEL_OK, []
+    if window.evaluated and thresholds is not None:
+        level, parts = _residual_verdict(window, model, thresholds)
+    elif window.received and window.dropped == window.received:
+        level = LEVEL_ERROR
+        parts.append(f'every joint_states message of the period was dropped '
+                     f'({_reasons_text(window.dropped_by_reason)})')
+    elif model.missing_joints:
+        level = LEVEL_WARN
+        parts.append(f'waiting for joint(s) {", ".join(model.missing_joints)}: no '
+                     f'joint_states message has named them yet')
+    elif not window.received:
+        parts.append(f'no joint_states in the period (the last one '
+                     f'{window.last_input_age_s:.2f} s ago)')
+    elif not window.evaluated:
+        level = LEVEL_WARN
+        parts.append(f'no message evaluated in the period (evaluate_every = '
+                     f'{model.evaluate_every})')
+    if window.dropped and window.dropped != window.received:
+        level = max(level, LEVEL_WARN)
+        parts.append(f'dropped {window.dropped} bad joint_states message(s) '
+                     f'({_reasons_text(window.dropped_by_reason)})')
+    return level, parts
+
+
 def balance_report(
     window: StatisticsWindow,
     *,
@@ -476,27 +504,7 @@ def balance_report(
         level = LEVEL_STALE
         parts.append(f'no joint_states for {window.last_input_age_s:.1f} s')
     else:
-        if window.evaluated and thresholds is not None:
-            level, parts = _residual_verdict(window, model, thresholds)
-        elif window.received and window.dropped == window.received:
-            level = LEVEL_ERROR
-            parts.append(f'every joint_states message of the period was dropped '
-                         f'({_reasons_text(window.dropped_by_reason)})')
-        elif model.missing_joints:
-            level = LEVEL_WARN
-            parts.append(f'waiting for joint(s) {", ".join(model.missing_joints)}: no '
-                         f'joint_states message has named them yet')
-        elif not window.received:
-            parts.append(f'no joint_states in the period (the last one '
-                         f'{window.last_input_age_s:.2f} s ago)')
-        elif not window.evaluated:
-            level = LEVEL_WARN
-            parts.append(f'no message evaluated in the period (evaluate_every = '
-                         f'{model.evaluate_every})')
-        if window.dropped and window.dropped != window.received:
-            level = max(level, LEVEL_WARN)
-            parts.append(f'dropped {window.dropped} bad joint_states message(s) '
-                         f'({_reasons_text(window.dropped_by_reason)})')
+        level, parts = _input_verdict(window, model, thresholds)
     if model is not None and description_error:
         level = level if level == LEVEL_STALE else max(level, LEVEL_WARN)
         parts.append(f'robot_description rejected, previous model kept: {description_error}')

@@ -208,6 +208,49 @@ def test_robot_description_parameter(graph: LocalGraph, config_without_urdf: Pat
     assert node.get_parameter('robot_description').value == urdf_text
 
 
+def test_a_refused_or_empty_description_parameter_shows_in_diagnostics(
+        graph: LocalGraph, config_without_urdf: Path, urdf_text: str) -> None:
+    """As the topic's: WARN with the reason, the model kept; a good description clears it."""
+    node = start_node(graph, {'config_file': str(config_without_urdf),
+                              'robot_description': urdf_text})
+    model = node.model
+    residual, publisher = joint_io(graph)
+    for text, needle in ((BROKEN_XML, 'robot_description rejected'), ('', 'empty'),
+                         ('  ', 'empty')):
+        result = node.set_parameters([Parameter('robot_description', value=text)])[0]
+        assert not result.successful and needle in result.reason
+        assert node.model is model and node.description_error is not None
+        residual_after(graph, residual, publisher)  # fresh input: not STALE
+        report = node.publish_diagnostics()
+        assert report.level_name == 'WARN'
+        assert 'robot_description rejected, previous model kept' in report.message
+        assert report.value('robot_description error') == node.description_error
+    assert node.set_parameters([Parameter('robot_description', value=urdf_text + ' ')])[0]\
+        .successful
+    residual_after(graph, residual, publisher)
+    assert node.description_error is None and node.publish_diagnostics().level_name == 'OK'
+
+
+def test_a_description_refused_for_its_payload_is_parsed_again_when_the_payload_changes(
+        graph: LocalGraph, config_without_urdf: Path, urdf_text: str) -> None:
+    """Before a model, ``payload.link`` cannot be checked; the latched description is kept."""
+    description = graph.helper.create_publisher(String, 'robot_description', LATCHED_QOS)
+    node = start_node(graph, {'config_file': str(config_without_urdf)})
+    assert node.set_parameters([Parameter('payload.link', value='nolink'),
+                                Parameter('payload.mass', value=1.0)])[0].successful
+    description.publish(String(data=urdf_text))
+    assert graph.spin_until(lambda: node.description_error is not None)
+    assert node.model is None and 'nolink' in node.description_error
+    assert node.set_parameters([Parameter('payload.link', value='link4')])[0].successful
+    assert node.model is not None and node.description_error is None
+    assert node.model.robot.payload == Payload('link4', 1.0, tuple(node.payload.com))
+    residual, publisher = joint_io(graph)
+    expected = load_config(config_without_urdf).with_payload(node.payload).build_model(
+        urdf_text).evaluate(Q)
+    np.testing.assert_allclose(residual_after(graph, residual, publisher),
+                               expected.residual_torque, atol=TOLERANCE)
+
+
 def test_robot_description_parameter_is_refused_when_the_config_has_a_urdf(
         graph: LocalGraph, urdf_text: str) -> None:
     node = start_node(graph)

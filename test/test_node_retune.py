@@ -25,6 +25,7 @@ residual about zero.
 from __future__ import annotations
 
 import os
+import re
 import time
 from typing import Any
 
@@ -208,6 +209,8 @@ def test_joint_states_are_evaluated_while_a_retune_runs(
     try:
         future = rig.client.call_async(Trigger.Request())
         assert rig.graph.spin_until(lambda: rig.node.retune_running, timeout_s=10.0)
+        assert re.fullmatch(r're-tune running \(\d+ s\)',
+                            rig.node.publish_diagnostics().value('last re-tune'))
         q = CONFIGURATIONS[1]
         loaded = config.build_model().with_payload(Payload('link4', 6.0, PAYLOAD_COM))
         np.testing.assert_allclose(rig.residual_at(q), loaded.evaluate(q).residual_torque,
@@ -224,6 +227,28 @@ def test_joint_states_are_evaluated_while_a_retune_runs(
     assert rig.graph.spin_until(lambda: len(rig.attachments.messages) == 2)
     assert_table2(rig.attachments.last.data, config, 6.0)
     assert rig.node.retune_pool.started
+
+
+def test_twenty_simultaneous_requests_get_twenty_answers(
+        graph: LocalGraph, monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
+    """Each is answered: rclpy's default service queue (10) dropped half of them before."""
+    release = tmp_path / 'release'
+    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
+    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
+    rig = RetuneRig(graph)
+    rig.set_payload_mass(6.0)
+    try:
+        futures = [rig.client.call_async(Trigger.Request()) for _ in range(20)]
+        assert rig.graph.spin_until(lambda: sum(future.done() for future in futures) == 19,
+                                    timeout_s=30.0)
+    finally:
+        release.touch()
+    assert rig.graph.spin_until(lambda: all(future.done() for future in futures),
+                                timeout_s=60.0)
+    answers = [future.result() for future in futures]
+    assert len(answers) == 20
+    assert sum(answer.success for answer in answers) == 1
+    assert [answer.message for answer in answers if not answer.success] == [RETUNE_RUNNING] * 19
 
 
 def test_the_worker_process_starts_on_the_first_retune_and_ends_with_the_node(

@@ -246,6 +246,36 @@ def test_attachments_are_latched(graph: LocalGraph) -> None:
     assert attachments.last.data == springs_to_yaml(load_config(default_config_path()).springs)
 
 
+def test_a_grippers_own_joint_states_are_ignored_counted_and_never_warned(
+        graph: LocalGraph, reference_model: Any, capfd: pytest.CaptureFixture[str]) -> None:
+    """Finger-only messages beside the arm's (the usual layout): no WARN, no log line."""
+    node = start_node(graph, {'config_file': str(default_config_path())})
+    outputs = Outputs(graph)
+    capfd.readouterr()
+    for index in range(5):
+        outputs.send(joint_state_message(['finger_joint1', 'finger_joint2'], [0.01, 0.01]),
+                     expect_output=False)
+        q = [0.1 * index, 0.2, -0.3]
+        arm = joint_state_message(JOINTS, q)
+        outputs.send(arm)
+        assert_outputs_match(outputs, reference_model, np.array(q), arm)
+    report = outputs.report(node)
+    assert report['ignored messages'] == '5'
+    assert report['messages dropped'] == '0' and report['dropped: unknown_names'] == '0'
+    assert node.last_report.level_name == 'OK', node.last_report.message
+    assert 'WARN' not in capfd.readouterr().err
+
+
+def test_without_config_file_the_node_says_it_runs_the_example_arm(
+        graph: LocalGraph, capfd: pytest.CaptureFixture[str]) -> None:
+    node = start_node(graph)
+    assert 'config_file is not set: running the package example arm' in capfd.readouterr().err
+    assert 'example arm' in node.publish_diagnostics().value('note')
+    graph.remove(node)
+    other = start_node(graph, {'config_file': str(default_config_path())})
+    assert 'note' not in other.publish_diagnostics().as_dict()
+
+
 BAD_MESSAGES = {
     'length_mismatch': (list(JOINTS), [0.1, 0.2]),
     'non_finite': (list(JOINTS), [0.1, math.nan, 0.3]),

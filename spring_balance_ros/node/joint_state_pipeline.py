@@ -29,6 +29,8 @@ import math
 import time
 from typing import Any, Callable
 
+import numpy as np
+
 from spring_balance_ros.interface.joint_state_merger import JointStateMerger
 from spring_balance_ros.interface.joint_states import REASON_UNKNOWN_NAMES, Rejection
 from spring_balance_ros.node.active_model import ActiveModel
@@ -113,7 +115,8 @@ class JointStatePipeline:
         if (self._complete_count - 1) % self.evaluate_every:
             statistics.record_skipped()
             return
-        evaluation = active.model.evaluate(merger.positions)
+        with np.errstate(all='ignore'):  # an overflow is caught below: dropped, never printed
+            evaluation = active.model.evaluate(merger.positions)
         efficiency = float(evaluation.system_efficiency)
         # a NaN or Inf in any published output makes this sum non-finite (they propagate, and
         # the residual is gravity - spring torque: not finite if either is not; every pair term

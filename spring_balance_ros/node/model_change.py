@@ -37,6 +37,17 @@ class ParameterRejected(ValueError):
     """A parameter change refused as a whole; the message is the reason given to the caller."""
 
 
+class DescriptionRejected(ParameterRejected):
+    """A change refused because of its ``robot_description`` (shown in diagnostics too).
+
+    ``detail`` is the reason without the words the diagnostics add themselves.
+    """
+
+    def __init__(self, message: str, detail: str | None = None) -> None:
+        super().__init__(message)
+        self.detail = message if detail is None else detail
+
+
 @dataclass(frozen=True)
 class ParameterChange:
     """A parameter change that passed every check: what the node applies.
@@ -96,9 +107,12 @@ def plan_change(changed: Mapping[str, Any], values: Mapping[str, Any], *,
     """
     settings = read_settings({**values, **changed})
     new_description = changed.get(ROBOT_DESCRIPTION)
+    if new_description is not None and not str(new_description).strip():
+        raise DescriptionRejected('robot_description is empty (no URDF text); the model is '
+                                  'unchanged')
     if new_description and config.urdf_path is not None:
-        raise ParameterRejected(f'robot_description is not used: {config.source} sets '
-                                f'robot.urdf ({config.urdf_path})')
+        raise DescriptionRejected(f'robot_description is not used: {config.source} sets '
+                                  f'robot.urdf ({config.urdf_path})')
     link_names = None if active is None or new_description else active.link_names
     try:
         payload = validate_payload(settings, link_names)
@@ -112,8 +126,8 @@ def plan_change(changed: Mapping[str, Any], values: Mapping[str, Any], *,
         try:
             new_model = build_model(new_description, DESCRIPTION_PARAMETER_SOURCE, payload)
         except SpringBalanceError as err:
-            raise ParameterRejected(f'robot_description rejected, previous model kept: '
-                                    f'{err}') from err
+            raise DescriptionRejected(f'robot_description rejected, previous model kept: '
+                                      f'{err}', str(err)) from err
     elif active is not None and any(name in changed for name in PAYLOAD_PARAMETERS):
         new_model = _payload_model(active, payload, changed, latest)
     thresholds = None

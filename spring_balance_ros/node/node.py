@@ -53,7 +53,8 @@ from spring_balance_ros.node.input_loss import InputLossEstimator
 from spring_balance_ros.node.joint_state_pipeline import JointStatePipeline
 from spring_balance_ros.node.messages import (
     attachments_string, diagnostic_array, SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
-from spring_balance_ros.node.model_change import ParameterRejected, plan_change
+from spring_balance_ros.node.model_change import (
+    DescriptionRejected, ParameterRejected, plan_change)
 from spring_balance_ros.node.model_in_use import ModelInUse
 from spring_balance_ros.node.monitoring import MonitorDecimator, MonitoringSender
 from spring_balance_ros.node.qos import (
@@ -384,6 +385,8 @@ class SpringBalanceNode(Node):
             return SetParametersResult(successful=True)
         except ParameterRejected as err:
             reason = str(err)
+            if isinstance(err, DescriptionRejected):  # shown in diagnostics, as the topic's
+                self._in_use.description_error = err.detail
         except Exception as err:  # noqa: BLE001
             reason = f'internal error: {type(err).__name__}: {err}'
         self.get_logger().warning(f'rejected parameter change: {reason}')

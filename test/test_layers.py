@@ -264,6 +264,27 @@ def test_an_import_cycle_is_seen():
     assert import_cycles(graph) == [[imported, importer]]
 
 
+#: Longest function of the node's modules, in lines (its signature and docstring included).
+NODE_FUNCTION_LINES = 80
+
+
+def long_functions(source: str, limit: int) -> list[str]:
+    """``'name: N lines'`` for every function of ``source`` longer than ``limit`` lines."""
+    return [f'{node.name}: {node.end_lineno - node.lineno + 1} lines'
+            for node in ast.walk(ast.parse(source))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and node.end_lineno - node.lineno + 1 > limit]
+
+
+def test_no_function_of_the_node_is_longer_than_80_lines():
+    problems = [f'{module}: {problem}' for module, path in source_modules()
+                if part_of(module) == 'node'
+                for problem in long_functions(path.read_text(), NODE_FUNCTION_LINES)]
+    assert problems == []
+    long_one = 'def f():\n' + '    x = 1\n' * NODE_FUNCTION_LINES
+    assert long_functions(long_one, NODE_FUNCTION_LINES) == [f'f: {NODE_FUNCTION_LINES + 1} lines']
+
+
 # -- at run time: what importing really loads ------------------------------------------------
 
 

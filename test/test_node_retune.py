@@ -97,6 +97,14 @@ class RetuneRig:
         assert result.successful, result.reason
 
 
+def hold_retunes(monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> Any:
+    """Re-tunes wait in the worker until the returned file exists (``helpers.held_retune``)."""
+    release = tmp_path / 'release'
+    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
+    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
+    return release
+
+
 def leaves(tree: Any, path: str = '') -> dict[str, Any]:
     """Every scalar of a YAML tree by its path (``springs.0.proximal.a``)."""
     if isinstance(tree, dict):
@@ -201,9 +209,7 @@ def test_joint_states_are_evaluated_while_a_retune_runs(
     running for certain while a joint state is evaluated and while the second request comes,
     however fast or slow the machine is.
     """
-    release = tmp_path / 'release'
-    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
-    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
+    release = hold_retunes(monkeypatch, tmp_path)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
     try:
@@ -232,9 +238,7 @@ def test_joint_states_are_evaluated_while_a_retune_runs(
 def test_twenty_simultaneous_requests_get_twenty_answers(
         graph: LocalGraph, monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
     """Each is answered: rclpy's default service queue (10) dropped half of them before."""
-    release = tmp_path / 'release'
-    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
-    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
+    release = hold_retunes(monkeypatch, tmp_path)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
     try:
@@ -273,9 +277,7 @@ def test_the_worker_process_starts_on_the_first_retune_and_ends_with_the_node(
 
 def test_a_killed_worker_fails_one_retune_and_the_next_one_starts_a_new_worker(
         graph: LocalGraph, config: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
-    release = tmp_path / 'release'
-    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
-    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
+    release = hold_retunes(monkeypatch, tmp_path)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
     future = rig.client.call_async(Trigger.Request())

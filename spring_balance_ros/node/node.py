@@ -42,8 +42,7 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import MarkerArray
 
 from spring_balance_ros import resources
-from spring_balance_ros.core import (
-    BalanceConfig, BalanceModel, ConfigError, load_config, Payload)
+from spring_balance_ros.core import BalanceConfig, BalanceModel, ConfigError, load_config, Payload
 from spring_balance_ros.interface.markers import SPRINGS
 from spring_balance_ros.node import parameters as params
 from spring_balance_ros.node.diagnostics import BalanceReport, BalanceStatistics
@@ -104,18 +103,18 @@ class SpringBalanceNode(Node):
     def __init__(self, *, coroutine_services: bool = True, **node_options: Any) -> None:
         super().__init__(NODE_NAME, **node_options)
         try:
-            config, payload, hold = self._start_settings()
-            self._start_outputs()
-            self._in_use = ModelInUse(config, self._settings, hold, payload,
-                                      pipeline=self._pipeline, markers=self.spring_markers,
-                                      logger=self.get_logger())
+            config, settings, payload, hold = self._start_settings()
+            self._start_outputs(settings)
+            self._in_use = ModelInUse(config, settings, hold, payload, pipeline=self._pipeline,
+                                      markers=self.spring_markers, logger=self.get_logger())
             self._start_model()
             self._start_inputs(coroutine_services)
         except BaseException:
             self.destroy_node()
             raise
 
-    def _start_settings(self) -> tuple[BalanceConfig, Payload | None, dict[str, float]]:
+    def _start_settings(self) -> tuple[BalanceConfig, params.NodeSettings, Payload | None,
+                                       dict[str, float]]:
         self.last_report: BalanceReport | None = None
         self.retunes = RetuneCoordinator(
             current=self._retune_request, apply=self._apply_retune, log=self.get_logger().info,
@@ -125,7 +124,7 @@ class SpringBalanceNode(Node):
         for note in self._notes:
             self.get_logger().warning(note)
         config = load_config(config_file or str(default_config_path()))
-        self._settings = settings = params.declare_parameters(self, config.payload)
+        settings = params.declare_parameters(self, config.payload)
         try:
             payload = params.validate_payload(settings, None)
             params.validate_settings(settings)
@@ -133,10 +132,9 @@ class SpringBalanceNode(Node):
                     else params.parse_hold_joints(settings.hold_joints))
         except ValueError as err:
             raise ConfigError(f'parameters: {err}') from err
-        return config, payload, hold
+        return config, settings, payload, hold
 
-    def _start_outputs(self) -> None:
-        settings = self._settings
+    def _start_outputs(self, settings: params.NodeSettings) -> None:
         self._monitoring = MonitoringSender(
             [(self._output_publisher(JointState, f'~/{field}'), field) for field in TORQUE_FIELDS],
             self._output_publisher(Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}'))
@@ -184,7 +182,7 @@ class SpringBalanceNode(Node):
         self.hot_subscriptions = (self.joint_states.subscribe(
             self, JOINT_STATES_TOPIC, self._on_joint_state, copy.copy(JOINT_STATES_QOS),
             qos_overriding_options=QoSOverridingOptions.with_default_policies()),)
-        if self._settings.auto_retune:
+        if self._in_use.settings.auto_retune:
             self.retunes.pool.warm_up()  # the first automatic re-tune need not wait for it
         # reentrant: while a re-tune awaits its worker, a second request is answered at once
         self.create_service(
@@ -355,7 +353,7 @@ class SpringBalanceNode(Node):
     # -- re-tuning --------------------------------------------------------------------------
 
     def _retune_request(self) -> RetuneRequest:
-        tolerance = self._settings.retune_tolerance
+        tolerance = self._in_use.settings.retune_tolerance
         return RetuneRequest(self.model, self.payload, self.config.workspace_deg,
                              tolerance if tolerance > 0.0 else None)
 
@@ -401,7 +399,7 @@ class SpringBalanceNode(Node):
             changed, params.parameter_values(self), config=self.config, active=active,
             latest=None if active is None else model.latest_positions(active.model),
             description_text=model.description_text, build_model=model.build)
-        self._settings = settings = plan.settings
+        settings = plan.settings
         self._pipeline.configure(settings)
         if self._effort_guard is not None and self._effort_guard.configure(
                 stale_timeout_s=settings.command_stale_timeout_s,

@@ -29,8 +29,6 @@ import math
 import time
 from typing import Any, Callable
 
-import numpy as np
-
 from spring_balance_ros.interface.joint_state_merger import JointStateMerger
 from spring_balance_ros.interface.joint_states import REASON_UNKNOWN_NAMES, Rejection
 from spring_balance_ros.node.active_model import ActiveModel
@@ -115,8 +113,9 @@ class JointStatePipeline:
         if (self._complete_count - 1) % self.evaluate_every:
             statistics.record_skipped()
             return
-        with np.errstate(all='ignore'):  # an overflow is caught below: dropped, never printed
-            evaluation = active.model.evaluate(merger.positions)
+        # not under np.errstate: it costs 2-3 us a message (docs/performance.md); an overflow
+        # makes an output non-finite, dropped below (numpy warns once per place)
+        evaluation = active.model.evaluate(merger.positions)
         efficiency = float(evaluation.system_efficiency)
         # a NaN or Inf in any published output makes this sum non-finite (they propagate, and
         # the residual is gravity - spring torque: not finite if either is not; every pair term

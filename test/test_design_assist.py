@@ -191,7 +191,7 @@ def test_design_output_loads_in_report_and_the_node(cli, tmp_path, graph):
     for spring in design.springs:  # -o rounds the stiffness to 0.1 N/m
         assert spring.law.stiffness == pytest.approx(springs[spring.name]['stiffness'],
                                                      abs=0.05 + 1e-9)
-    from spring_balance_ros.node.graph import joint_state_message
+    from node_helpers import joint_state_message
     from node_helpers import Outputs
 
     start_node(graph, {'config_file': str(out)})

@@ -25,6 +25,7 @@ residual about zero.
 from __future__ import annotations
 
 import os
+import re
 import time
 from typing import Any
 
@@ -39,12 +40,12 @@ import yaml
 from helpers import (
     gravitational_pseudo_stiffness, held_retune, NODE_TEST_DOMAIN_ID, RETUNE_RELEASE_VARIABLE,
     TABLE2_LENGTHS, TABLE2_MASSES)
-from node_helpers import start_node
+from node_helpers import joint_state_message, start_node
 from spring_balance_ros.core import load_config, Payload, springs_to_yaml
 from spring_balance_ros.design.retune import retune
-from spring_balance_ros.node import node as node_module
+from spring_balance_ros.node import retune_coordinator
 from spring_balance_ros.node.executors import runs_coroutine_callbacks
-from spring_balance_ros.node.graph import Echo, joint_state_message, LocalGraph
+from spring_balance_ros.node.graph import Echo, LocalGraph
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
 from spring_balance_ros.node.retuning import RETUNE_RUNNING
 
@@ -94,6 +95,14 @@ class RetuneRig:
     def set_payload_mass(self, mass: float) -> None:
         result = self.node.set_parameters([Parameter('payload.mass', value=mass)])[0]
         assert result.successful, result.reason
+
+
+def hold_retunes(monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> Any:
+    """Re-tunes wait in the worker until the returned file exists (``helpers.held_retune``)."""
+    release = tmp_path / 'release'
+    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
+    monkeypatch.setattr(retune_coordinator, 'retune_springs', held_retune)
+    return release
 
 
 def leaves(tree: Any, path: str = '') -> dict[str, Any]:
@@ -200,14 +209,14 @@ def test_joint_states_are_evaluated_while_a_retune_runs(
     running for certain while a joint state is evaluated and while the second request comes,
     however fast or slow the machine is.
     """
-    release = tmp_path / 'release'
-    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
-    monkeypatch.setattr(node_module, 'retune_springs', held_retune)
+    release = hold_retunes(monkeypatch, tmp_path)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
     try:
         future = rig.client.call_async(Trigger.Request())
         assert rig.graph.spin_until(lambda: rig.node.retune_running, timeout_s=10.0)
+        assert re.fullmatch(r're-tune running \(\d+ s\)',
+                            rig.node.publish_diagnostics().value('last re-tune'))
         q = CONFIGURATIONS[1]
         loaded = config.build_model().with_payload(Payload('link4', 6.0, PAYLOAD_COM))
         np.testing.assert_allclose(rig.residual_at(q), loaded.evaluate(q).residual_torque,
@@ -224,6 +233,26 @@ def test_joint_states_are_evaluated_while_a_retune_runs(
     assert rig.graph.spin_until(lambda: len(rig.attachments.messages) == 2)
     assert_table2(rig.attachments.last.data, config, 6.0)
     assert rig.node.retune_pool.started
+
+
+def test_twenty_simultaneous_requests_get_twenty_answers(
+        graph: LocalGraph, monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
+    """Each is answered: rclpy's default service queue (10) dropped half of them before."""
+    release = hold_retunes(monkeypatch, tmp_path)
+    rig = RetuneRig(graph)
+    rig.set_payload_mass(6.0)
+    try:
+        futures = [rig.client.call_async(Trigger.Request()) for _ in range(20)]
+        assert rig.graph.spin_until(lambda: sum(future.done() for future in futures) == 19,
+                                    timeout_s=30.0)
+    finally:
+        release.touch()
+    assert rig.graph.spin_until(lambda: all(future.done() for future in futures),
+                                timeout_s=60.0)
+    answers = [future.result() for future in futures]
+    assert len(answers) == 20
+    assert sum(answer.success for answer in answers) == 1
+    assert [answer.message for answer in answers if not answer.success] == [RETUNE_RUNNING] * 19
 
 
 def test_the_worker_process_starts_on_the_first_retune_and_ends_with_the_node(
@@ -248,9 +277,7 @@ def test_the_worker_process_starts_on_the_first_retune_and_ends_with_the_node(
 
 def test_a_killed_worker_fails_one_retune_and_the_next_one_starts_a_new_worker(
         graph: LocalGraph, config: Any, monkeypatch: pytest.MonkeyPatch, tmp_path: Any) -> None:
-    release = tmp_path / 'release'
-    monkeypatch.setenv(RETUNE_RELEASE_VARIABLE, str(release))
-    monkeypatch.setattr(node_module, 'retune_springs', held_retune)
+    release = hold_retunes(monkeypatch, tmp_path)
     rig = RetuneRig(graph)
     rig.set_payload_mass(6.0)
     future = rig.client.call_async(Trigger.Request())

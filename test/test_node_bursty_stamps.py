@@ -17,8 +17,8 @@
 
 from __future__ import annotations
 
-from node_helpers import Outputs, start_node
-from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+from node_helpers import joint_state_message, Outputs, start_node
+from spring_balance_ros.node.graph import LocalGraph
 
 JOINTS = ('joint1', 'joint2', 'joint3')
 Q = (0.3, -0.6, 0.9)

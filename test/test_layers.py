@@ -46,11 +46,14 @@ ALLOWED = {
     'jsonable': set(),
     'plotting': {'core'},
     'interface': {'core'},
+    'identification': {'core'},
     'design': {'core', 'interface'} | SUPPORT,
     'balancers': {'core', 'interface'} | SUPPORT,
-    'bag': {'core', 'interface'} | SUPPORT,
-    'node': {'core', 'interface', 'design'} | SUPPORT,
-    'cli': {'core', 'interface', 'design', 'balancers', 'bag', 'node'} | SUPPORT,
+    'bag': {'core', 'interface', 'identification'} | SUPPORT,
+    'node': {'core', 'interface', 'design', 'identification'} | SUPPORT,
+    'sim': {'core', 'interface', 'identification'} | SUPPORT,  # MuJoCo, no ROS
+    'cli': {'core', 'interface', 'design', 'balancers', 'bag', 'node', 'identification',
+            'sim'} | SUPPORT,
 }
 #: Top-level modules of ROS: rclpy and its libraries, the message packages, rosbags.
 ROS_PREFIXES = ('rclpy', 'rcl_interfaces', 'sensor_msgs', 'std_msgs', 'std_srvs',

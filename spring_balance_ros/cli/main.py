@@ -51,6 +51,7 @@ SUBCOMMAND_MODULES = (
     'spring_balance_ros.cli.balancer',
     'spring_balance_ros.cli.design',
     'spring_balance_ros.cli.retune',
+    'spring_balance_ros.cli.sim',
 )
 
 EXIT_OK = 0

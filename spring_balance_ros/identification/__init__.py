@@ -33,10 +33,12 @@ from spring_balance_ros.identification.estimator import (
     NOT_ENOUGH_MOTION, PayloadEstimate, SpringEstimate)
 from spring_balance_ros.identification.filters import (
     CausalDerivative, DerivativeSettings, filtered_derivative)
+from spring_balance_ros.identification.health import (
+    discrepancy_thresholds, health_lines, HealthLine, HealthSettings)
 
 __all__ = [
     'CausalDerivative', 'DerivativeSettings', 'DiscrepancyMonitor', 'DiscrepancySettings',
-    'EffortModel', 'EffortTerms', 'Estimate', 'EstimatorSettings', 'filtered_derivative',
-    'identify_series', 'IDENTIFIED', 'INDISTINGUISHABLE', 'ModelEstimator', 'NOT_ENOUGH_MOTION',
+    'discrepancy_thresholds', 'EffortModel', 'EffortTerms', 'Estimate', 'EstimatorSettings',
+    'filtered_derivative', 'health_lines', 'HealthLine', 'HealthSettings', 'identify_series', 'IDENTIFIED', 'INDISTINGUISHABLE', 'ModelEstimator', 'NOT_ENOUGH_MOTION',
     'PayloadEstimate', 'SpringEstimate',
 ]

@@ -53,13 +53,15 @@ setup(
     description='Static balance analysis and design for spring-balanced robots.',
     license='Apache-2.0',
     extras_require={
-        'test': ['pytest', 'hypothesis', 'example-robot-data'],
+        'test': ['pytest', 'hypothesis', 'example-robot-data', 'mujoco>=4.0'],
         # config/examples/*.yaml: the Panda and UR5 URDFs (package://example-robot-data/...)
         'examples': ['example-robot-data'],
         # bag --scheduler: recordings as tasks on a dask.distributed cluster
         'dask': ['distributed>=2024.1'],
         # design fits: single-threaded BLAS inside the fit
         'design': ['threadpoolctl>=3'],
+        # spring_balance sim: the robot and its springs in MuJoCo
+        'sim': ['mujoco>=4.0'],
     },
     entry_points={
         'console_scripts': [

@@ -45,6 +45,8 @@ from spring_balance_ros.bag.model_source import ModelSource
 from spring_balance_ros.bag.parallel import analyse_inputs, check_inputs
 from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
 from spring_balance_ros.bag.report import plot_inputs, PLOT_NAMES, SUMMARY_NAME, write_summary
+from spring_balance_ros.cli.bag_identify import (
+    format_identification, identification_csv_name, identify_into, IDENTIFY_NAMES)
 from spring_balance_ros.cli.common import format_table, InputError
 from spring_balance_ros.cli.output_paths import (
     add_force_option, config_inputs, Outputs, recording_inputs)
@@ -86,6 +88,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='messages evaluated at a time (default: %(default)s)')
     parser.add_argument('--max-entries', type=int, default=DEFAULT_MAX_ENTRIES, metavar='K',
                         help='skip messages with more names (default: %(default)s, as the node)')
+    parser.add_argument('--identify', action='store_true',
+                        help="also estimate the payload on --payload-link and the springs' "
+                             'stiffness scales from the efforts (one input; the estimates go '
+                             'into summary.json, identification.png and identification.csv of '
+                             '--report, STEM_identification.csv beside --csv, and '
+                             '~/payload_estimate into --out)')
+    parser.add_argument('--payload-link', metavar='LINK',
+                        help="--identify: the payload's link (default: the config's "
+                             'payload.link)')
     parser.add_argument('--markers-rate', type=float, default=DEFAULT_MARKERS_RATE_HZ,
                         metavar='HZ',
                         help='with --out: /spring_balance/springs markers per second of log '
@@ -190,6 +201,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         raise InputError(f'--namespace: {err}') from None
     scheduler = None if args.scheduler is None else parse_scheduler(args.scheduler)
     inputs = [str(path) for path in args.inputs]
+    if args.identify and len(inputs) != 1:
+        raise InputError(f'--identify takes one input, got {len(inputs)}')
     config = str(args.config) if args.config else str(resources.config_path())
     infos = check_inputs(inputs, args.topic)  # every input readable, before any work
     loaded = load_config(config)
@@ -200,14 +213,32 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         bags = _output_bags(outputs, args.out, inputs)
         csv = None if args.csv is None else outputs.file(args.csv, option='--csv')
         report = (None if not args.report else outputs.directory(
-            args.report, option='--report', names=_report_names(len(inputs))))
+            args.report, option='--report', names=_report_names(len(inputs))
+            + (list(IDENTIFY_NAMES) if args.identify else [])))
+        link = _payload_link(args, loaded) if args.identify else None
+        identify_csv = (None if csv is None or link is None else outputs.file(
+            identification_csv_name(args.csv), option='--csv'))
         result = _analyse(args, inputs, infos, loaded, source, scheduler, bags, csv, report,
                           outputs)
+        if link is not None:
+            result['identification'] = identify_into(
+                inputs[0], source.build(), link, topic=args.topic, out=bags[0],
+                namespace=args.namespace, csv=identify_csv, report=report, outputs=outputs)
+            if report is not None:
+                write_summary(report, result)
         outputs.commit()
     if args.json:  # the text form lists them itself
         for warning in result['warnings']:
             print(f'spring_balance bag: warning: {warning}', file=sys.stderr)
     return result
+
+
+def _payload_link(args: argparse.Namespace, loaded: BalanceConfig) -> str:
+    if args.payload_link:
+        return str(args.payload_link)
+    if loaded.payload is None:
+        raise InputError(f'--identify needs --payload-link or payload.link in {loaded.source}')
+    return loaded.payload.link
 
 
 def _analyse(args: argparse.Namespace, inputs: list[str], infos: list[Any],
@@ -306,6 +337,8 @@ def format_text(result: dict[str, Any]) -> str:
     if outputs['report']:
         lines.append(f'wrote {outputs["report"]["summary"]} and '
                      f'{len(outputs["report"]["plots"])} plots')
+    if 'identification' in result:
+        lines += format_identification(result['identification'])
     for warning in result['warnings']:
         lines.append(f'WARNING: {warning}')
     if result['failed_inputs']:

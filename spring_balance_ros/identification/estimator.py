@@ -34,6 +34,11 @@ the payload"). When the payload block alone and the springs block alone pass but
 together do not, the two cannot be told apart from the poses seen, and the estimator says so
 instead of guessing.
 
+The filtered acceleration lags the velocity it comes from by the filter's delay (about tau,
+:mod:`.filters`); each sample is regressed at the time the acceleration belongs to: q, v and
+the effort are interpolated linearly to ``stamp - delay`` from the last samples (so the
+discrepancy :meth:`ModelEstimator.update` returns is that of about 20 ms ago).
+
 A step in the payload shows as a prediction error: when a closed block's RMS of
 d - X x_previous exceeds ``change_factor`` times the fit's sigma and ``change_floor`` N m, the
 blocks before it are dropped, and the estimate settles on the data after the change.
@@ -229,6 +234,7 @@ class ModelEstimator:
         self._sigma = math.nan
         self.changes = 0
         self.last_stamp = math.nan
+        self._history: deque[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = deque()
 
     # -- streaming ------------------------------------------------------------------------------
 
@@ -241,10 +247,19 @@ class ModelEstimator:
         """
         velocity = np.asarray(v, dtype=float)
         acceleration = self._derivative.update(stamp, velocity)
+        history = self._history
+        if history and not history[-1][0] < stamp:
+            history.clear()  # time went back: the filter restarted too
+        history.append((stamp, np.array(q, dtype=float), velocity.copy(),
+                        np.array(effort, dtype=float)))
         if not self._derivative.ready:
             return None
-        terms = self.effort_model.terms(q, velocity, acceleration)
-        discrepancy = np.asarray(effort, dtype=float) - terms.expected
+        delayed = self._delayed(stamp - self._derivative.delay_s)
+        if delayed is None:
+            return None
+        position, velocity, measured = delayed
+        terms = self.effort_model.terms(position, velocity, acceleration)
+        discrepancy = measured - terms.expected
         self.discrepancy.update(stamp, discrepancy)
         if self.settings.payload and self.settings.springs:
             columns = np.hstack((terms.payload, terms.springs))
@@ -265,6 +280,17 @@ class ModelEstimator:
             self._block_error += float(error @ error)
         self.last_stamp = stamp
         return discrepancy
+
+    def _delayed(self, target: float) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """q, v and effort interpolated to ``target`` from the history (None: not reached)."""
+        history = self._history
+        while len(history) > 2 and history[1][0] <= target:
+            history.popleft()
+        if len(history) < 2 or not history[0][0] <= target <= history[-1][0]:
+            return None
+        (t0, *first), (t1, *second) = history[0], history[1]
+        share = 0.0 if t1 <= t0 else min(max((target - t0) / (t1 - t0), 0.0), 1.0)
+        return tuple(a + share * (b - a) for a, b in zip(first, second))  # type: ignore
 
     def _close_block(self, stamp: float) -> None:
         block, size = self._current, self._current.right.size

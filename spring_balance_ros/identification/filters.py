@@ -20,7 +20,11 @@ For samples x_k at times t_k (any spacing),
     w_k = 1 - exp(-(t_k - t_{k-1}) / tau)
 
 so ``y`` follows the derivative with a lag of about ``tau`` and the noise of the difference
-is averaged over ``tau``. A step back in time or a gap longer than ``reset_after_s`` restarts
+is averaged over ``tau``. At low frequency the lag is exactly (:attr:`CausalDerivative.delay_s`)
+
+    delay = h (1 - w) / w + h / 2          (the low pass's, then the backward difference's)
+
+for a steady sample period h; whoever pairs ``y`` with other signals delays those by it. A step back in time or a gap longer than ``reset_after_s`` restarts
 the filter (its output is zero until two samples have been seen again).
 """
 
@@ -60,6 +64,7 @@ class CausalDerivative:
         self._previous_time = math.nan
         self._output = np.zeros(size)
         self._primed = False
+        self.delay_s = 0.0
 
     @property
     def ready(self) -> bool:
@@ -83,6 +88,7 @@ class CausalDerivative:
         difference = (value - self._previous) / step
         tau = self.settings.time_constant_s
         weight = 1.0 if tau <= 0.0 else -math.expm1(-step / tau)
+        self.delay_s = step * (1.0 - weight) / weight + 0.5 * step
         if self._primed:
             self._output += weight * (difference - self._output)
         else:

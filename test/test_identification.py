@@ -34,8 +34,8 @@ import pytest
 
 from spring_balance_ros.core import load_config, Payload
 from spring_balance_ros.identification import (
-    CausalDerivative, DerivativeSettings, DiscrepancyMonitor, discrepancy_thresholds,
-    EffortModel, EstimatorSettings, health_lines, HealthSettings, identify_series, IDENTIFIED,
+    CausalDerivative, DerivativeSettings, discrepancy_thresholds, DiscrepancyMonitor,
+    EffortModel, EstimatorSettings, health_lines, HealthSettings, IDENTIFIED, identify_series,
     ModelEstimator, NOT_ENOUGH_MOTION)
 
 UR5 = Path(__file__).resolve().parent.parent / 'config' / 'examples' / 'ur5.yaml'

@@ -145,7 +145,7 @@ def test_the_identification_plot_is_written(identified):
     (['sim', UR5, '--payload-at', '5:2'], "--payload-at '5:2': expected T:MASS@LINK[:X,Y,Z]"),
     (['sim', UR5, '--payload-at', '1:2@hand'], "--payload-at '1:2@hand': unknown link 'hand'"),
     (['sim', UR5, '--payload-at', '1:-2@ee_link'], 'T and MASS must be finite and >= 0'),
-    (['sim', UR5, '--spring-scale', 's_nope=0.5'], "--spring-scale: unknown spring(s) s_nope"),
+    (['sim', UR5, '--spring-scale', 's_nope=0.5'], '--spring-scale: unknown spring(s) s_nope'),
     (['sim', UR5, '--spring-scale', 's_shoulder_forearm'], 'expected NAME=F with F > 0'),
     (['sim', UR5, '--effort-noise', '-1'], '--effort-noise must be >= 0'),
     (['sim', UR5, '--pose', '0,0'], '--pose'),

@@ -12,9 +12,10 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The closed loop (MuJoCo, the UR5 example's springs as tendons, PD Kp 20 Kd 4 and the node's
-``~/effort_command`` in lockstep, the node in process) and the identification fed by its joint
-states: physics the project does not compute checks the node's command and the estimators.
+"""The closed loop in MuJoCo checks the node's command and the estimators fed by its states.
+
+The UR5 example's springs are tendons, a PD (Kp 20, Kd 4) takes the node's
+``~/effort_command`` in lockstep (the node in process): physics the project does not compute.
 
 - hold: the feed-forward holds the pose (< 1e-4 rad); without it the PD sags by the residual
   torque over Kp (about 7e-3 rad at this pose);

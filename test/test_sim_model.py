@@ -94,8 +94,8 @@ def test_tendon_torque_is_the_cores_spring_torque(ur5):
 def _config_with(tmp_path, law):
     raw = yaml.safe_load(UR5.read_text())
     raw['robot']['urdf'] = str(load_config(UR5).urdf_path)
-    raw['springs'][0] = {**{key: raw['springs'][0][key] for key in ('name', 'proximal',
-                                                                     'distal')}, **law}
+    kept = {key: raw['springs'][0][key] for key in ('name', 'proximal', 'distal')}
+    raw['springs'][0] = {**kept, **law}
     path = tmp_path / 'ur5.yaml'
     path.write_text(yaml.safe_dump(raw))
     return load_config(path).build_model()
@@ -139,5 +139,5 @@ def test_a_spring_scale_scales_that_tendon_only(ur5):
     stiffness = robot.model.tendon_stiffness
     assert stiffness[robot.tendons['s_shoulder_forearm']] == pytest.approx(0.8 * 51.9)
     assert stiffness[robot.tendons['s_shoulder_upper_arm']] == pytest.approx(152.0)
-    with pytest.raises(SimModelError, match="unknown spring.*s_nope"):
+    with pytest.raises(SimModelError, match='unknown spring.*s_nope'):
         build_mujoco_robot(ur5, spring_scales={'s_nope': 0.5})

@@ -44,7 +44,7 @@ from spring_balance_ros.sim.loop import (
     PayloadEvent)
 
 COMMAND = 'sim'
-HELP = ('simulate the robot and its springs in MuJoCo under a joint PD with the node\'s '
+HELP = ("simulate the robot and its springs in MuJoCo under a joint PD with the node's "
         '~/effort_command as feed-forward (the [sim] extra)')
 MOTIONS = ('hold', 'sines', 'sweep')
 DEFAULT_DURATION_S = 10.0
@@ -79,7 +79,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the simulated spring NAME's stiffness is F times the config's "
                              '(a fault the node is not told); repeatable')
     parser.add_argument('--effort-noise', type=float, default=0.0, metavar='SIGMA',
-                        help='Gaussian noise on the reported effort, SIGMA times the joint\'s '
+                        help="Gaussian noise on the reported effort, SIGMA times the joint's "
                              'URDF effort limit (0.01: 1 %%; default: 0)')
     parser.add_argument('--seed', type=int, default=0, help='noise seed (default: 0)')
     parser.add_argument('--no-springs', action='store_true',

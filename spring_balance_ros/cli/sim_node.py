@@ -54,13 +54,13 @@ class NodeFeedForward:
         The config the in-process node loads (ignored with ``node_name``).
     node_name
         The fully qualified name of a running node to use instead (``/spring_balance``).
-    parameters
+    overrides
         More parameter overrides of the in-process node, ``{name: value}``.
     """
 
     def __init__(self, joint_names: tuple[str, ...], *, domain_id: int,
                  config_file: str | None = None, node_name: str | None = None,
-                 parameters: dict[str, Any] | None = None) -> None:
+                 overrides: dict[str, Any] | None = None) -> None:
         from rclpy.logging import get_logger, LoggingSeverity
         from rclpy.parameter import Parameter
         from sensor_msgs.msg import JointState
@@ -75,12 +75,12 @@ class NodeFeedForward:
         try:
             if node_name is None:
                 get_logger(NODE_NAME).set_level(LoggingSeverity.WARN)
-                overrides = [Parameter('config_file', value=str(config_file)),
-                             Parameter('effort_command.enabled', value=True)]
-                overrides += [Parameter(name, value=value)
-                              for name, value in (parameters or {}).items()]
+                given = [Parameter('config_file', value=str(config_file)),
+                         Parameter('effort_command.enabled', value=True)]
+                given += [Parameter(name, value=value)
+                          for name, value in (overrides or {}).items()]
                 self.node = self.graph.add(SpringBalanceNode(context=self.graph.context,
-                                                             parameter_overrides=overrides))
+                                                             parameter_overrides=given))
                 prefix = self.node.get_fully_qualified_name()
             else:
                 prefix = node_name.rstrip('/')
@@ -122,7 +122,7 @@ class NodeFeedForward:
         return command
 
     def diagnostics(self) -> tuple[str, str] | None:
-        """The in-process node's diagnostics (level name, message), or None."""
+        """Return the in-process node's diagnostics level name and message, or None."""
         if self.node is None:
             return None
         report = self.node.publish_diagnostics()

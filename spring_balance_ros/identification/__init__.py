@@ -29,7 +29,7 @@ from spring_balance_ros.identification.discrepancy import (
     DiscrepancyMonitor, DiscrepancySettings)
 from spring_balance_ros.identification.effort import EffortModel, EffortTerms
 from spring_balance_ros.identification.estimator import (
-    Estimate, EstimatorSettings, identify_series, IDENTIFIED, INDISTINGUISHABLE, ModelEstimator,
+    Estimate, EstimatorSettings, IDENTIFIED, identify_series, INDISTINGUISHABLE, ModelEstimator,
     NOT_ENOUGH_MOTION, PayloadEstimate, SpringEstimate)
 from spring_balance_ros.identification.filters import (
     CausalDerivative, DerivativeSettings, filtered_derivative)
@@ -39,6 +39,7 @@ from spring_balance_ros.identification.health import (
 __all__ = [
     'CausalDerivative', 'DerivativeSettings', 'DiscrepancyMonitor', 'DiscrepancySettings',
     'discrepancy_thresholds', 'EffortModel', 'EffortTerms', 'Estimate', 'EstimatorSettings',
-    'filtered_derivative', 'health_lines', 'HealthLine', 'HealthSettings', 'identify_series', 'IDENTIFIED', 'INDISTINGUISHABLE', 'ModelEstimator', 'NOT_ENOUGH_MOTION',
+    'filtered_derivative', 'health_lines', 'HealthLine', 'HealthSettings', 'IDENTIFIED',
+    'identify_series', 'INDISTINGUISHABLE', 'ModelEstimator', 'NOT_ENOUGH_MOTION',
     'PayloadEstimate', 'SpringEstimate',
 ]

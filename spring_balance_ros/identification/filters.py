@@ -24,8 +24,9 @@ is averaged over ``tau``. At low frequency the lag is exactly (:attr:`CausalDeri
 
     delay = h (1 - w) / w + h / 2          (the low pass's, then the backward difference's)
 
-for a steady sample period h; whoever pairs ``y`` with other signals delays those by it. A step back in time or a gap longer than ``reset_after_s`` restarts
-the filter (its output is zero until two samples have been seen again).
+for a steady sample period h; whoever pairs ``y`` with other signals delays those by it. A
+step back in time or a gap longer than ``reset_after_s`` restarts the filter (its output is
+zero until two samples have been seen again).
 """
 
 from __future__ import annotations

@@ -37,8 +37,8 @@ from typing import Callable
 import numpy as np
 
 from spring_balance_ros.core.balance import BalanceModel
-from spring_balance_ros.sim.mujoco_model import MujocoRobot, set_payload
 from spring_balance_ros.sim.motion import Motion
+from spring_balance_ros.sim.mujoco_model import MujocoRobot, set_payload
 
 DEFAULT_RATE_HZ = 250.0
 DEFAULT_TIMESTEP_S = 0.001
@@ -216,4 +216,3 @@ def model_feedforward(model: BalanceModel) -> FeedForward:
         return model.evaluate(sample.position).residual_torque
 
     return feedforward
-

@@ -30,7 +30,7 @@ from spring_balance_ros.identification.discrepancy import (
 from spring_balance_ros.identification.effort import EffortModel, EffortTerms
 from spring_balance_ros.identification.estimator import (
     Estimate, EstimatorSettings, IDENTIFIED, identify_series, INDISTINGUISHABLE, ModelEstimator,
-    NOT_ENOUGH_MOTION, PayloadEstimate, SpringEstimate)
+    NOT_ENOUGH_MOTION, NOT_ESTIMATED, PayloadEstimate, SpringEstimate)
 from spring_balance_ros.identification.filters import (
     CausalDerivative, DerivativeSettings, filtered_derivative)
 from spring_balance_ros.identification.health import (
@@ -41,5 +41,5 @@ __all__ = [
     'discrepancy_thresholds', 'EffortModel', 'EffortTerms', 'Estimate', 'EstimatorSettings',
     'filtered_derivative', 'health_lines', 'HealthLine', 'HealthSettings', 'IDENTIFIED',
     'identify_series', 'INDISTINGUISHABLE', 'ModelEstimator', 'NOT_ENOUGH_MOTION',
-    'PayloadEstimate', 'SpringEstimate',
+    'NOT_ESTIMATED', 'PayloadEstimate', 'SpringEstimate',
 ]

@@ -61,6 +61,7 @@ from spring_balance_ros.identification.filters import CausalDerivative, Derivati
 IDENTIFIED = 'identified'
 NOT_ENOUGH_MOTION = 'not enough motion'
 INDISTINGUISHABLE = 'indistinguishable'
+NOT_ESTIMATED = 'not estimated'
 DEFAULT_MIN_EXCITATION = 0.05
 MASS_SCALE = 1.0
 MOMENT_SCALE = 0.1
@@ -77,7 +78,7 @@ class EstimatorSettings:
     Attributes
     ----------
     payload, springs
-        Estimate the payload, the springs' stiffness scales (at least one).
+        Estimate the payload, the springs' stiffness scales (neither: the discrepancy only).
     window_s, block_s
         The least-squares window and the block it is summed in, seconds.
     min_excitation
@@ -135,7 +136,8 @@ class Estimate:
     Attributes
     ----------
     status
-        ``IDENTIFIED``, ``NOT_ENOUGH_MOTION`` or ``INDISTINGUISHABLE``.
+        ``IDENTIFIED``, ``NOT_ENOUGH_MOTION``, ``INDISTINGUISHABLE`` or ``NOT_ESTIMATED``
+        (neither the payload nor the springs).
     message
         One line for diagnostics.
     payload, springs
@@ -208,8 +210,6 @@ class ModelEstimator:
     def __init__(self, effort_model: EffortModel, *,
                  settings: EstimatorSettings | None = None) -> None:
         self.settings = settings = settings or EstimatorSettings()
-        if not (settings.payload or settings.springs):
-            raise ValueError('estimate the payload, the springs or both')
         self.effort_model = effort_model
         robot_payload = effort_model.model.robot.payload
         link = effort_model.payload_link
@@ -261,6 +261,9 @@ class ModelEstimator:
         terms = self.effort_model.terms(position, velocity, acceleration)
         discrepancy = measured - terms.expected
         self.discrepancy.update(stamp, discrepancy)
+        if not self._scales.size:  # the discrepancy only
+            self.last_stamp = stamp
+            return discrepancy
         if self.settings.payload and self.settings.springs:
             columns = np.hstack((terms.payload, terms.springs))
         else:
@@ -347,8 +350,11 @@ class ModelEstimator:
     def estimate(self) -> Estimate:
         """The estimates from the window (a p x p solve; a few times a second)."""
         total = self._window()
-        status, excitation = self._identifiability(total)
         rms = tuple(float(value) for value in self.discrepancy.rms())
+        if not self._scales.size:
+            return Estimate(self.last_stamp, NOT_ESTIMATED, 'the discrepancy only', None, (),
+                            math.nan, self.discrepancy.samples, math.nan, rms)
+        status, excitation = self._identifiability(total)
         what = 'the payload' if self.settings.payload else 'the springs'
         if status != IDENTIFIED:
             message = (f'not enough motion to identify {what}' if status == NOT_ENOUGH_MOTION

@@ -33,7 +33,7 @@ from typing import Sequence
 
 import numpy as np
 
-from spring_balance_ros.identification.estimator import Estimate
+from spring_balance_ros.identification.estimator import Estimate, NOT_ESTIMATED
 
 OK, WARN = 'OK', 'WARN'
 DEFAULT_WARN_FRACTION = 0.03
@@ -77,6 +77,8 @@ def health_lines(estimate: Estimate, *, joint_names: Sequence[str], thresholds: 
             in zip(joint_names, rms, thresholds) if value > limit]
     if over:
         lines.append(HealthLine(WARN, 'effort discrepancy RMS: ' + ', '.join(over)))
+    if estimate.status == NOT_ESTIMATED:
+        return _severe_first(lines)
     if not estimate.identified:
         lines.append(HealthLine(OK, estimate.message))
         return _severe_first(lines)

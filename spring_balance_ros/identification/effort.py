@@ -36,6 +36,7 @@ config's payload included). What the model may get wrong enters linearly:
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -66,11 +67,6 @@ class EffortTerms:
     expected: np.ndarray
     payload: np.ndarray
     springs: np.ndarray
-
-
-def _skew_cross(lever: np.ndarray, angular: np.ndarray) -> np.ndarray:
-    """Columns lever x w_j of an angular Jacobian ``(3, nv)``."""
-    return np.cross(lever[:, None], angular, axis=0)
 
 
 class EffortModel:
@@ -134,18 +130,24 @@ class EffortModel:
                            springs=-self._reduce_columns(scaled))
 
     def _spring_columns(self, q_pin: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Spring torques on the model joints: the fixed part and one column per scalable one."""
+        """Spring torques on the model joints: the fixed part and one column per scalable one.
+
+        With X = o + r a point of a body whose joint Jacobian (world axes, at o) is
+        [J_v; J_w], L . dX/dq = L^T J_v + (r x L)^T J_w: one 6-vector times the Jacobian.
+        """
         model, data = self._pin_model, self._data
         pin.computeJointJacobians(model, data, q_pin)
         nv = model.nv
         constant = np.zeros(nv)
         scaled = []
         for proximal_body, proximal_local, distal_body, distal_local, law in self._springs:
-            point_p, jacobian_p = self._point_jacobian(proximal_body, proximal_local, nv)
-            point_d, jacobian_d = self._point_jacobian(distal_body, distal_local, nv)
+            point_p = data.oMi[proximal_body].act(proximal_local)
+            point_d = data.oMi[distal_body].act(distal_local)
             vector = point_d - point_p
-            length = max(float(np.linalg.norm(vector)), _LENGTH_FLOOR)
-            moment = -(vector @ (jacobian_d - jacobian_p))  # -L^T (J_D - J_P)
+            length = max(math.sqrt(float(vector @ vector)), _LENGTH_FLOOR)
+            # -L^T (J_D - J_P)
+            moment = (self._projected(proximal_body, point_p, vector)
+                      - self._projected(distal_body, point_d, vector))
             if isinstance(law, ZeroFreeLength):
                 scaled.append(law.stiffness * moment)
             elif isinstance(law, Linear):
@@ -156,14 +158,13 @@ class EffortModel:
         columns = np.column_stack(scaled) if scaled else np.zeros((nv, 0))
         return constant, columns
 
-    def _point_jacobian(self, body: int, local: np.ndarray, nv: int
-                        ) -> tuple[np.ndarray, np.ndarray]:
-        """World point X = o + R x and its linear Jacobian J_v - (X - o) x J_w."""
-        placement = self._data.oMi[body]
-        point = placement.act(local)
+    def _projected(self, body: int, point: np.ndarray, vector: np.ndarray) -> np.ndarray:
+        """L^T J_X for the world point X of ``body``: [L; r x L]^T J (0 on the ground)."""
         if body == 0:
-            return point, np.zeros((3, nv))
-        jacobian = pin.getJointJacobian(self._pin_model, self._data, body,
-                                        pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        lever = point - placement.translation
-        return point, jacobian[:3] - _skew_cross(lever, jacobian[3:])
+            return np.zeros(self._pin_model.nv)
+        lever = point - self._data.oMi[body].translation
+        x, y, z = lever
+        a, b, c = vector
+        wrench = np.array((a, b, c, y * c - z * b, z * a - x * c, x * b - y * a))
+        return wrench @ pin.getJointJacobian(self._pin_model, self._data, body,
+                                             pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)

@@ -20,7 +20,7 @@ The UR5 example's springs are tendons, a PD (Kp 20, Kd 4) takes the node's
 - hold: the feed-forward holds the pose (< 1e-4 rad); without it the PD sags by the residual
   torque over Kp (about 7e-3 rad at this pose);
 - a 2 kg payload the node is not told about, 20 s of slow sinusoids: mass within 3 %, centre of
-  mass within 1.5 cm;
+  mass within 1.5 cm; told the estimate, the node's command holds the pose within 1e-3 rad;
 - a spring at 80 % of its stiffness: estimated 0.80 +- 0.02, with a WARN;
 - 1 % effort noise and no fault: no WARN from the discrepancy, payload or spring checks (the
   10-minute run is bench/bench_sim_false_alarms.py).
@@ -39,7 +39,8 @@ from helpers import NODE_TEST_DOMAIN_ID
 from spring_balance_ros.cli.sim_node import NodeFeedForward
 from spring_balance_ros.core import load_config
 from spring_balance_ros.identification import (
-    discrepancy_thresholds, EffortModel, health_lines, HealthSettings, ModelEstimator)
+    discrepancy_thresholds, EffortModel, EstimatorSettings, health_lines, HealthSettings,
+    ModelEstimator)
 from spring_balance_ros.sim.loop import ClosedLoop, LoopSettings, PayloadEvent
 from spring_balance_ros.sim.motion import Hold, Sines
 from spring_balance_ros.sim.mujoco_model import build_mujoco_robot
@@ -90,9 +91,10 @@ def test_the_feedforward_holds_the_pose_and_the_pd_alone_sags(ur5, node):
 class _Monitor:
     """The estimator fed by the loop's joint states, with its health lines four times a second."""
 
-    def __init__(self, ur5, **health):
+    def __init__(self, ur5, *, springs=True, **health):
         self.model = ur5
-        self.estimator = ModelEstimator(EffortModel(ur5, LINK))
+        self.estimator = ModelEstimator(EffortModel(ur5, LINK),
+                                        settings=EstimatorSettings(springs=springs))
         limits = [joint.effort_limit for joint in ur5.robot.actuated_joints]
         self.thresholds = discrepancy_thresholds([0.0], limits)
         self.settings = HealthSettings(**health)
@@ -115,7 +117,7 @@ class _Monitor:
 
 
 def test_a_payload_the_node_is_not_told_about_is_identified(ur5, node):
-    monitor = _Monitor(ur5)
+    monitor = _Monitor(ur5, springs=False)  # the node's defaults: spring_estimation off
     events = [PayloadEvent(0.0, 2.0, LINK, (0.0, 0.1, 0.0))]
     _run(ur5, node, Sines(READY), duration_s=20.0, events=events, on_sample=monitor)
     estimate = monitor.estimator.estimate()
@@ -123,6 +125,15 @@ def test_a_payload_the_node_is_not_told_about_is_identified(ur5, node):
     assert estimate.payload.mass == pytest.approx(2.0, rel=0.03)
     assert math.dist(estimate.payload.com, (0.0, 0.1, 0.0)) < 0.015
     assert any(text.startswith('payload estimate') for _, text in monitor.warnings)
+    # the node told the estimate (what payload_estimation.apply will do) holds the pose
+    told = {'payload.link': LINK, 'payload.mass': estimate.payload.mass,
+            'payload.com': list(estimate.payload.com)}
+    with NodeFeedForward(ur5.joint_names, domain_id=NODE_TEST_DOMAIN_ID, config_file=str(UR5),
+                         overrides=told) as informed:
+        held = _run(ur5, informed, Hold(READY), duration_s=4.0, events=events)
+    assert held.hold_error.max() < 1e-3
+    unaware = _run(ur5, node, Hold(READY), duration_s=4.0, events=events)
+    assert unaware.hold_error.max() > 0.1  # the 2 kg the node is not told about
 
 
 def test_a_weak_spring_is_estimated_and_warned_about(ur5, node):

@@ -19,12 +19,17 @@ there is one, effort; header stamp = start + sim time); the call returns when th
 ``~/effort_command`` (std_msgs/Float64MultiArray, model order) arrives. The node runs in this
 process (:class:`~spring_balance_ros.node.node.SpringBalanceNode` on a
 :class:`~spring_balance_ros.node.graph.LocalGraph`, as ``demo`` runs it) or is one already
-running on the domain (``node_name`` given).
+running on the domain (``node_name`` given). The node in process lives in its own namespace
+(``/spring_balance_sim_<pid>_<k>``: ``joint_states`` and ``spring_balance/effort_command``
+there), so that another node or sim on the domain -- a real robot's -- never takes the sim's
+joint states nor answers them.
 """
 
 from __future__ import annotations
 
 from array import array
+import itertools
+import os
 from typing import Any
 
 import numpy as np
@@ -35,6 +40,7 @@ from spring_balance_ros.sim.loop import JointSample
 COMMAND_TIMEOUT_S = 5.0
 STARTUP_TIMEOUT_S = 10.0
 START_NS = 1_700_000_000 * 1_000_000_000
+_INSTANCES = itertools.count()
 
 
 class FeedForwardError(SpringBalanceError):
@@ -79,13 +85,17 @@ class NodeFeedForward:
                          Parameter('effort_command.enabled', value=True)]
                 given += [Parameter(name, value=value)
                           for name, value in (overrides or {}).items()]
-                self.node = self.graph.add(SpringBalanceNode(context=self.graph.context,
-                                                             parameter_overrides=given))
+                namespace = f'/spring_balance_sim_{os.getpid()}_{next(_INSTANCES)}'
+                self.node = self.graph.add(SpringBalanceNode(
+                    context=self.graph.context, namespace=namespace,
+                    parameter_overrides=given))
                 prefix = self.node.get_fully_qualified_name()
+                joint_states = f'{namespace}/joint_states'
             else:
                 prefix = node_name.rstrip('/')
+                joint_states = 'joint_states'
             self.commands = self.graph.echo(Float64MultiArray, f'{prefix}/effort_command')
-            self.publisher = self.graph.helper.create_publisher(JointState, 'joint_states', 10)
+            self.publisher = self.graph.helper.create_publisher(JointState, joint_states, 10)
             ready = self.graph.spin_until(
                 lambda: self.publisher.get_subscription_count() > 0
                 and self.graph.helper.count_publishers(f'{prefix}/effort_command') > 0,

@@ -90,7 +90,7 @@ PARAMETERS: tuple[ModelCheckParameter, ...] = (
         DISCREPANCY_WARN, [0.0], ParameterType.PARAMETER_DOUBLE_ARRAY,
         'WARN when the 1 s RMS of measured - expected effort of a joint exceeds this (N m, N '
         'for prismatic joints): one value for all joints or one per model joint; 0 means 3 % '
-        'of the joint\'s URDF effort limit (1 N m without one).',
+        "of the joint's URDF effort limit (1 N m without one).",
         constraints='1 or n finite numbers >= 0'),
     ModelCheckParameter(
         PAYLOAD_ENABLED, False, ParameterType.PARAMETER_BOOL,

@@ -23,7 +23,7 @@ The UR5 example's springs are tendons, a PD (Kp 20, Kd 4) takes the node's
   mass within 1.5 cm; told the estimate, the node's command holds the pose within 1e-3 rad;
 - a spring at 80 % of its stiffness: estimated 0.80 +- 0.02, with a WARN;
 - 1 % effort noise and no fault: no WARN from the discrepancy, payload or spring checks (the
-  10-minute run is bench/bench_sim_false_alarms.py).
+  10-minute run is bench/soak_sim_false_alarms.py).
 """
 
 from __future__ import annotations

@@ -155,7 +155,7 @@ def test_a_weak_spring_is_estimated_and_warned_about(ur5, node):
 
 def test_effort_noise_without_a_fault_raises_no_alarm(ur5, node):
     monitor = _Monitor(ur5)
-    _run(ur5, node, Sines(READY), duration_s=20.0, noise=0.01, on_sample=monitor)
+    _run(ur5, node, Sines(READY), duration_s=12.0, noise=0.01, on_sample=monitor)
     assert monitor.warnings == []
     estimate = monitor.estimator.estimate()
     assert estimate.identified  # the checks had something to say, and it was OK

@@ -20,7 +20,8 @@
   static torque (computeGeneralizedGravity of ``Robot.with_payload``);
 - the filter follows the analytic derivative of a sinusoid;
 - the estimator recovers a payload and a spring scale from efforts that Pinocchio computes
-  for a robot carrying them, says "not enough motion" at a hold, and restarts at a step.
+  for a robot carrying them, says "not enough motion" at a hold, says that payload and
+  springs cannot be told apart when one joint moves, and restarts at a step.
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ from spring_balance_ros.core import load_config, Payload
 from spring_balance_ros.identification import (
     CausalDerivative, DerivativeSettings, discrepancy_thresholds, DiscrepancyMonitor,
     EffortModel, EstimatorSettings, health_lines, HealthSettings, IDENTIFIED, identify_series,
-    ModelEstimator, NOT_ENOUGH_MOTION)
+    INDISTINGUISHABLE, ModelEstimator, NOT_ENOUGH_MOTION)
 
 UR5 = Path(__file__).resolve().parent.parent / 'config' / 'examples' / 'ur5.yaml'
 LINK = 'wrist_3_link'
@@ -231,3 +232,28 @@ def test_discrepancy_thresholds_default_to_a_fraction_of_the_effort_limit():
                                [4.5, 0.84, 1.0])
     np.testing.assert_allclose(discrepancy_thresholds([2.0, 0.0, 3.0], [150.0, 28.0, 10.0]),
                                [2.0, 0.84, 3.0])
+
+
+def test_payload_and_springs_moved_by_one_joint_cannot_be_told_apart(ur5):
+    # only the shoulder lift moves: a payload's gravity torque and the springs' torques are
+    # then sinusoids of one angle each, and trade against each other
+    times = np.arange(0.0, 12.0, 0.02)
+    q = np.tile([0.0, -1.2, 1.8, -1.6, 1.57, 0.0], (times.size, 1))
+    v, a = np.zeros_like(q), np.zeros_like(q)
+    omega = 2.0 * math.pi * 0.1
+    q[:, 1] += 0.8 * np.sin(omega * times)
+    v[:, 1] = 0.8 * omega * np.cos(omega * times)
+    a[:, 1] = -0.8 * omega ** 2 * np.sin(omega * times)
+    efforts = _efforts(ur5, None, {}, q, v, a)  # the model's own robot
+    both = ModelEstimator(EffortModel(ur5, LINK))
+    identify_series(both, times, q, v, efforts)
+    estimate = both.estimate()
+    assert estimate.status == INDISTINGUISHABLE
+    assert estimate.message == ('the payload and the springs cannot be told apart from the '
+                                'poses seen')
+    assert estimate.payload is None and estimate.springs == ()
+    payload_only = ModelEstimator(EffortModel(ur5, LINK),
+                                  settings=EstimatorSettings(springs=False))
+    identify_series(payload_only, times, q, v, efforts)
+    assert payload_only.estimate().identified
+    assert abs(payload_only.estimate().payload.mass) < 0.01

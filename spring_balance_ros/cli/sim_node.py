@@ -80,12 +80,13 @@ class NodeFeedForward:
         self.node = None
         try:
             if node_name is None:
-                get_logger(NODE_NAME).set_level(LoggingSeverity.WARN)
+                namespace = f'/spring_balance_sim_{os.getpid()}_{next(_INSTANCES)}'
+                # the node's logger is named after its namespace; warnings only on stderr
+                get_logger(f'{namespace[1:]}.{NODE_NAME}').set_level(LoggingSeverity.WARN)
                 given = [Parameter('config_file', value=str(config_file)),
                          Parameter('effort_command.enabled', value=True)]
                 given += [Parameter(name, value=value)
                           for name, value in (overrides or {}).items()]
-                namespace = f'/spring_balance_sim_{os.getpid()}_{next(_INSTANCES)}'
                 self.node = self.graph.add(SpringBalanceNode(
                     context=self.graph.context, namespace=namespace,
                     parameter_overrides=given))

@@ -247,13 +247,13 @@ def _run_loop(args: argparse.Namespace, loop: Any, model: Any, config_file: str,
 
 def format_text(result: dict[str, Any]) -> str:
     rows = [[name, values['torque_rms'], values['torque_peak'], values['actuator_work'],
-             values['tracking_rms'], values['tracking_peak'], values['hold_error']]
+             *(f'{values[key]:.2e}' for key in ('tracking_rms', 'tracking_peak', 'hold_error'))]
             for name, values in result['joints'].items()]
     lines = [f'sim of {result["config"]}: {result["duration_s"]:g} s, {result["motion"]}, '
              f'springs {"on" if result["springs"] else "off"}, feed-forward '
              f'{"on" if result["feedforward"] else "off"} ({result["ticks"]} commands)',
-             format_table(['joint', 'rms tau', 'peak tau', 'work J', 'rms err', 'peak err',
-                           'hold err'], rows)]
+             format_table(['joint', 'rms tau N m', 'peak tau N m', 'work J', 'rms err rad',
+                           'peak err rad', 'hold err rad'], rows)]
     if result['diagnostics'] is not None:
         lines.append(f'node diagnostics: {result["diagnostics"]["level"]}: '
                      f'{result["diagnostics"]["message"]}')

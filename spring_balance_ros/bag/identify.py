@@ -29,7 +29,7 @@ import csv
 from dataclasses import dataclass
 import math
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 from rosbags.rosbag2 import Reader
@@ -42,12 +42,10 @@ from spring_balance_ros.core.errors import JointStateError
 from spring_balance_ros.identification import (
     EffortModel, Estimate, EstimatorSettings, ModelEstimator)
 from spring_balance_ros.identification.filters import CausalDerivative
-from spring_balance_ros.plotting import new_figure, save_png
 
 PAYLOAD_ESTIMATE = 'payload_estimate'
 INERTIA_STAMPED = 'geometry_msgs/msg/InertiaStamped'
 DEFAULT_EVERY_S = 0.25
-PLOT_NAME = 'identification.png'
 CSV_NAME = 'identification.csv'
 
 
@@ -266,46 +264,3 @@ def add_payload_estimates(bag: str | Path, identification: Identification, *,
         item.unlink() if item.is_file() else item.rmdir()
     staged.rmdir()
     return len(messages)
-
-
-def plot_identification(path: str | Path, identification: Identification,
-                        *, events: Sequence[float] = ()) -> Path:
-    """Mass, centre of mass and spring scales over time, with +- 2 standard error bands."""
-    times = np.array([estimate.stamp for estimate in identification.estimates])
-    payloads = [estimate.payload for estimate in identification.estimates]
-    nan3 = (math.nan,) * 3
-
-    def column(values: list[Any]) -> np.ndarray:
-        return np.array(values, dtype=float)
-
-    mass = column([p.mass if p else math.nan for p in payloads])
-    mass_se = column([p.mass_se if p else math.nan for p in payloads])
-    com = column([p.com if p else nan3 for p in payloads])
-    figure = new_figure(width_in=9.0, height_in=8.0)
-    first = figure.add_subplot(3, 1, 1)
-    axes = [first] + [figure.add_subplot(3, 1, k, sharex=first) for k in (2, 3)]
-    axes[0].plot(times, mass, color='C0', label='mass')
-    axes[0].fill_between(times, mass - 2 * mass_se, mass + 2 * mass_se, color='C0', alpha=0.25,
-                         label='+- 2 standard errors')
-    axes[0].set_ylabel('payload mass [kg]')
-    for k, label in enumerate('xyz'):
-        axes[1].plot(times, com[:, k], color=f'C{k}', label=f'com {label}')
-    axes[1].set_ylabel(f'centre of mass [m]\n({identification.link} frame)')
-    for k, name in enumerate(identification.spring_names):
-        scale = column([next((item.scale for item in estimate.springs if item.name == name),
-                             math.nan) for estimate in identification.estimates])
-        axes[2].plot(times, scale, color=f'C{k}', label=name)
-    axes[2].axhline(1.0, color='0.5', linewidth=0.8, linestyle='--')
-    axes[2].set_ylabel('stiffness scale\n(k estimated / k config)')
-    axes[2].set_xlabel('time from the first message [s]')
-    for axis in axes:
-        for event in events:
-            axis.axvline(event, color='0.3', linewidth=0.8, linestyle=':')
-        if axis.get_legend_handles_labels()[0]:
-            axis.legend(loc='upper right', fontsize=8)
-        axis.grid(True, alpha=0.3)
-    unidentified = ~np.isfinite(mass)
-    if unidentified.any() and times.size:
-        axes[0].set_title('payload and spring estimates (gaps: not identified -- too little '
-                          'motion yet, or the window restarting after a step)', fontsize=10)
-    return save_png(figure, path)

@@ -26,8 +26,8 @@ from pathlib import Path
 from typing import Any
 
 from spring_balance_ros.bag.identify import (
-    add_payload_estimates, CSV_NAME, identify_recording, plot_identification, PLOT_NAME,
-    write_csv)
+    add_payload_estimates, CSV_NAME, identify_recording, write_csv)
+from spring_balance_ros.bag.identify_plot import plot_identification, PLOT_NAME
 from spring_balance_ros.bag.reader import BagReader
 from spring_balance_ros.cli.output_paths import Outputs
 from spring_balance_ros.cli.progress import ProgressBar

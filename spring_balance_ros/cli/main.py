@@ -52,6 +52,7 @@ SUBCOMMAND_MODULES = (
     'spring_balance_ros.cli.design',
     'spring_balance_ros.cli.retune',
     'spring_balance_ros.cli.plot',
+    'spring_balance_ros.cli.sim',
 )
 
 EXIT_OK = 0

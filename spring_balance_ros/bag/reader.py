@@ -52,6 +52,7 @@ import yaml
 
 from spring_balance_ros.core.errors import SpringBalanceError
 from spring_balance_ros.core.validation import one_line
+from spring_balance_ros.core.yaml_loader import strict_load
 from spring_balance_ros.interface.cdr import decode_string
 from spring_balance_ros.interface.topics import JOINT_STATE, STRING
 
@@ -203,7 +204,7 @@ def _metadata(directory: Path) -> tuple[dict | None, str | None]:
     except OSError as err:
         return None, f'{metadata}: unusable ({err.strerror or err})'
     try:
-        info = yaml.safe_load(text)['rosbag2_bagfile_information']
+        info = strict_load(text)['rosbag2_bagfile_information']
     except (yaml.YAMLError, KeyError, TypeError, ValueError, RecursionError) as err:
         # ValueError: an integer of more digits than Python reads; RecursionError: deep nesting
         return None, f'{metadata}: unusable ({type(err).__name__}: {one_line(str(err))[:200]})'

@@ -37,7 +37,7 @@ from spring_balance_ros.core.kinematics import JointTree
 from spring_balance_ros.core.native_stderr import capture_fd2, native_messages
 from spring_balance_ros.core.text_input import read_text
 from spring_balance_ros.core.urdf_checks import check_urdf_elements
-from spring_balance_ros.core.validation import one_line
+from spring_balance_ros.core.validation import one_line, short_repr
 
 SUPPORTED_JOINT_TYPES = ('revolute', 'continuous', 'prismatic', 'fixed')
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)
@@ -181,7 +181,8 @@ class Robot:
         model = _build_pinocchio_model(urdf_xml, source)
         gravity_vector = np.asarray(gravity, dtype=float)
         if gravity_vector.shape != (3,) or not np.all(np.isfinite(gravity_vector)):
-            raise ModelError(f'{source}: gravity must be 3 finite numbers, got {gravity!r}')
+            raise ModelError(f'{source}: gravity must be 3 finite numbers, got '
+                             f'{short_repr(gravity)}')
         model.gravity.linear = gravity_vector
         self.gravity = gravity_vector
         self.root_link = root_link

@@ -34,6 +34,7 @@ from typing import ClassVar, Union
 import numpy as np
 
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
+from spring_balance_ros.core.validation import short_repr
 
 ACTS = ('push', 'pull')
 """The ways a pneumatic spring can act on its two points."""
@@ -64,7 +65,7 @@ def check_number(name: str, value: object, *, positive: bool = False,
     try:
         number = float(value)  # type: ignore[arg-type]
     except (TypeError, ValueError):
-        raise error(f'{name} must be a number, got {value!r}') from None
+        raise error(f'{name} must be a number, got {short_repr(value)}') from None
     if not math.isfinite(number):
         raise error(f'{name} must be finite, got {number!r}')
     if positive and number <= 0.0:

@@ -30,6 +30,7 @@ import yaml
 
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
 from spring_balance_ros.core.validation import one_line
+from spring_balance_ros.core.yaml_loader import strict_load
 
 #: Files larger than this are refused unread (a config or URDF is kilobytes, at most a few MB).
 MAX_FILE_BYTES = 64 * 1024 * 1024
@@ -75,9 +76,12 @@ def yaml_error_text(err: yaml.YAMLError) -> str:
 
 def parse_yaml(text: str, *, source: str,
                error: type[SpringBalanceError] = ConfigError) -> Any:
-    """``yaml.safe_load(text)``, or ``error`` naming ``source`` on one line."""
+    """``yaml_loader.strict_load(text)``, or ``error`` naming ``source`` on one line.
+
+    Duplicate keys and alias bombs are refused before any value is built (core/yaml_loader.py).
+    """
     try:
-        return yaml.safe_load(text)
+        return strict_load(text)
     except yaml.YAMLError as err:
         raise error(f'{source}: not valid YAML: {yaml_error_text(err)}') from err
     except RecursionError as err:

@@ -91,16 +91,62 @@ REVOLUTE_WORKSPACE_DEG = 720.0
 def short_repr(value: Any, limit: int = REPR_LIMIT) -> str:
     """``repr(value)`` on one line, cut to ``limit`` characters (huge integers by digit count).
 
-    A 5000-digit integer or a megabyte of nested lists must not fill the error line.
+    A 5000-digit integer or a megabyte of nested lists must not fill the error line, and a
+    value that shares itself many times over (a YAML alias bomb) must not be expanded: the text
+    is built piece by piece and the walk stops once ``limit`` characters exist.
     """
-    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10**30:
-        return f'an integer of {len(str(abs(value)))} digits'
+    pieces: list[str] = []
+    budget = [limit + 1]
+
+    def emit(text: str) -> None:
+        pieces.append(text)
+        budget[0] -= len(text)
+        if budget[0] <= 0:
+            raise _ReprFull
+
+    def walk(item: Any, depth: int) -> None:
+        if depth > _REPR_DEPTH:
+            emit('...')
+        elif isinstance(item, (list, tuple, dict, set, frozenset)):
+            opening, closing = _BRACKETS[type(item) if type(item) in _BRACKETS else list]
+            emit(opening)
+            entries = item.items() if isinstance(item, dict) else item
+            for index, entry in enumerate(entries):
+                if index:
+                    emit(', ')
+                if isinstance(item, dict):
+                    walk(entry[0], depth + 1)
+                    emit(': ')
+                    walk(entry[1], depth + 1)
+                else:
+                    walk(entry, depth + 1)
+            if isinstance(item, tuple) and len(item) == 1:
+                emit(',')
+            emit(closing)
+        elif isinstance(item, int) and not isinstance(item, bool) and abs(item) > 10**30:
+            emit(f'an integer of {len(str(abs(item)))} digits')
+        elif isinstance(item, str) and len(item) > limit:
+            emit(repr(item[:limit]))
+        else:
+            emit(repr(item))
+
     try:
-        text = repr(value)
+        walk(value, 0)
+    except _ReprFull:
+        pass
     except (RecursionError, ValueError):
         return f'a {type(value).__name__} nested too deeply'
-    text = one_line(text)
+    text = one_line(''.join(pieces))
     return text if len(text) <= limit else text[:limit - 3] + '...'
+
+
+class _ReprFull(Exception):
+    """``short_repr`` has its ``limit`` characters."""
+
+
+_REPR_DEPTH = 50
+_BRACKETS = {list: ('[', ']'), tuple: ('(', ')'), dict: ('{', '}'), set: ('{', '}'),
+             frozenset: ('frozenset({', '})')}
 
 
 def one_line(text: str) -> str:

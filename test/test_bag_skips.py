@@ -83,7 +83,15 @@ def test_skipped_messages_are_counted_by_reason(tmp_path, default_model, storage
     assert summary.messages == len(plan)
     assert dict(summary.skipped) == expected_counts(plan)
     assert summary.evaluated == sum(reason is None for _, reason in plan)
-    assert summary.complete  # bad messages are not a damaged bag
+    # messages that decode but make no sense are data; bytes that do not decode are damage
+    malformed = expected_counts(plan)['malformed_cdr']
+    assert malformed > 0 and not summary.complete
+    (problem,) = summary.problems
+    assert f'{malformed} messages on /joint_states are not valid CDR' in problem
+    without = [(data, reason) for data, reason in plan if reason != 'malformed_cdr']
+    write_raw_bag(tmp_path / 'clean', '/joint_states', JOINT_STATE, log[:len(without)],
+                  [data for data, _ in without], storage=storage)
+    assert analyse_input(tmp_path / 'clean', default_model).summary.complete
     assert 'truncated' in summary.skipped_examples['malformed_cdr']
     assert 'joint2' in summary.skipped_examples['non_finite']
 

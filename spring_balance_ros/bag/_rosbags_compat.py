@@ -59,7 +59,7 @@ from rosbags.rosbag2.enums import CompressionMode
 from spring_balance_ros._compat import forced_public, version_verified
 
 __all__ = ['decompress', 'fast_path', 'jazzy_metadata', 'JazzyWriter', 'new_writer',
-           'ROS_DISTRO', 'VERIFIED', 'write_batch']
+           'ROS_DISTRO', 'stamp_chunk_crcs', 'VERIFIED', 'write_batch']
 
 #: The rosbags release series the fast path was verified against (bytes compared by a test).
 VERIFIED: Final = ('0.11',)
@@ -108,13 +108,53 @@ def jazzy_metadata(text: str) -> str:
 
 
 class JazzyWriter(Writer):
-    """rosbags' public ``Writer`` whose ``close`` writes ``ros_distro: jazzy`` in metadata.yaml."""
+    """rosbags' public ``Writer`` whose ``close`` writes ``ros_distro: jazzy`` in metadata.yaml.
+
+    It also stamps the MCAP chunks' CRC-32 (:func:`stamp_chunk_crcs`) unless its storage wrote
+    them already (:attr:`WRITES_CRCS`).
+    """
+
+    #: Whether the storage writes the chunk CRCs itself (the fast path's does).
+    WRITES_CRCS: bool = False
 
     def close(self) -> None:
         """Close as rosbags does, then set ``ros_distro`` in the bag's ``metadata.yaml``."""
         super().close()
+        if not self.WRITES_CRCS:
+            for file in sorted(Path(self.path).glob('*.mcap')):
+                stamp_chunk_crcs(file)
         metadata = Path(self.path) / 'metadata.yaml'
         metadata.write_text(jazzy_metadata(metadata.read_text('utf8')), 'utf8')
+
+
+def stamp_chunk_crcs(path: Path) -> int:
+    """Write each MCAP chunk's CRC-32 where it is 0 (rosbags' writer leaves it so); return count.
+
+    The fast path's chunks have theirs already (:meth:`_BatchMcapStorage.close_chunk`); this is
+    for the public fallback, whose file is patched in place after rosbags closed it.
+    """
+    stamped = 0
+    with path.open('r+b') as stream:
+        size = stream.seek(0, 2)
+        pos = stream.seek(8)  # the magic
+        while pos + 9 <= size:
+            head = stream.read(9)
+            (length,) = _U64.unpack_from(head, 1)
+            if head[0] == _MCAP_CHUNK:
+                body = stream.read(length)
+                _start, _end, raw_size, crc = struct.unpack_from('<QQQI', body, 0)
+                (name_length,) = struct.unpack_from('<I', body, 28)
+                compression = body[32:32 + name_length].decode()
+                data_at = 32 + name_length + 8
+                if crc == 0:
+                    raw = decompress(body[data_at:], compression, raw_size, 0)
+                    stream.seek(pos + 9 + 24)
+                    stream.write(struct.pack('<I', crc32(raw)))
+                    stamped += 1
+            elif head[0] in (0x0F, 0x02):  # DataEnd, Footer: the data section is over
+                break
+            pos = stream.seek(pos + 9 + length)
+    return stamped
 
 
 def write_batch(writer: Writer, channel: npt.NDArray[np.int64], stamp: npt.NDArray[np.int64],
@@ -261,8 +301,10 @@ class _BatchMcapStorage(_McapWriter or object):  # type: ignore[misc]
         body = chunk.bio.getvalue()
         compressed = self.compressor(body)
         name = self.compression.encode()
+        # the CRC-32 of the uncompressed records, as rosbag2's MCAP writer stores it (rosbags
+        # writes 0, "not computed", so that a flipped byte would go unnoticed)
         fields = (struct.pack('<QQQI', chunk.message_start_time, chunk.message_end_time,
-                              len(body), 0)
+                              len(body), crc32(body))
                   + struct.pack('<I', len(name)) + name + _U64.pack(len(compressed)))
         chunk_start = self.bio.tell()
         self.bio.write(bytes([_MCAP_CHUNK]) + _U64.pack(len(fields) + len(compressed)) + fields)
@@ -305,6 +347,8 @@ def _index_pairs(entries: list[Any]) -> npt.NDArray[np.uint64]:
 
 class _BatchWriter(JazzyWriter):
     """:class:`JazzyWriter` with :class:`_BatchMcapStorage` for MCAP."""
+
+    WRITES_CRCS = True
 
     STORAGE_PLUGINS = {**getattr(Writer, 'STORAGE_PLUGINS', {}),
                        StoragePlugin.MCAP: _BatchMcapStorage}

@@ -58,7 +58,7 @@ from spring_balance_ros.interface.cdr import decode_joint_states, encode_marker_
 from spring_balance_ros.interface.markers import MarkerGeometry
 from spring_balance_ros.interface.outputs import attachments_payload, evaluation_messages
 from spring_balance_ros.interface.stream_merger import (
-    DEFAULT_MAX_ENTRIES, SKIP_REASONS, StreamMerger)
+    DEFAULT_MAX_ENTRIES, MALFORMED_CDR, SKIP_REASONS, StreamMerger)
 from spring_balance_ros.interface.topics import OUTPUT_NAMESPACE
 
 __all__ = [
@@ -587,6 +587,10 @@ def analyse_input(
             if out is not None:
                 out.close()
         problems = [*bag.notes, *bag.problems]
+        malformed = totals.skipped.get(MALFORMED_CDR, 0)
+        if malformed:  # bytes that do not decode: damage (or another writer's bug), not data
+            problems.append(f'{path}: {malformed} messages on {options.topic} are not valid '
+                            f'CDR JointStates and were skipped; the recording may be damaged')
         summary = totals.finish(path=str(path), storage=bag.info.storage, problems=problems,
                                 salvaged=bool(bag.info.salvaged),
                                 output=None if output is None else str(output),

@@ -37,7 +37,7 @@ from spring_balance_ros.bag.analysis import (
     analyse_input, AnalysisOptions, BagSummary, FailedInput, InputResult, merge_summaries)
 from spring_balance_ros.bag.fleet import analyse_on_cluster, SchedulerSpec
 from spring_balance_ros.bag.model_source import ModelSource
-from spring_balance_ros.bag.reader import BagReader, TopicInfo
+from spring_balance_ros.bag.reader import BagError, BagReader, TopicInfo
 from spring_balance_ros.bag.writer import CsvWriter, OutputError
 
 __all__ = [
@@ -63,12 +63,21 @@ def check_inputs(paths: Sequence[str | Path], topic: str) -> list[TopicInfo]:
     Raises
     ------
     BagError
-        For the first input that cannot be read or lacks a JointState ``topic``.
+        For the first input that cannot be read or lacks a JointState ``topic``, and for an
+        input that reads a storage file an earlier one reads too (the same file or recording
+        given twice, ``rec rec`` or ``rec rec/rec.mcap``: its messages would count twice).
     """
     infos = []
+    read_by: dict[Path, str] = {}
     for path in paths:
         with BagReader(path) as bag:
             infos.append(bag.require_topic(topic))
+            files = [Path(file).resolve() for file in bag.info.files]
+        for file in files:
+            if file in read_by:
+                raise BagError(f'{path}: the same recording as the input {read_by[file]} (both '
+                               f'read {file}); give each recording once')
+        read_by.update(dict.fromkeys(files, str(path)))
     return infos
 
 

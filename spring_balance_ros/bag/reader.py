@@ -33,6 +33,7 @@ standard library are imported (no rclpy).
 
 from __future__ import annotations
 
+from binascii import crc32
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from itertools import islice
@@ -51,7 +52,7 @@ from rosbags.typesys import get_typestore, Stores
 import yaml
 
 from spring_balance_ros.core.errors import SpringBalanceError
-from spring_balance_ros.core.validation import one_line
+from spring_balance_ros.core.validation import one_line, short_repr
 from spring_balance_ros.core.yaml_loader import strict_load
 from spring_balance_ros.interface.cdr import decode_string
 from spring_balance_ros.interface.topics import JOINT_STATE, STRING
@@ -66,7 +67,9 @@ __all__ = [
     'detect_storage',
     'mcap_message_counts',
     'metadata_message_counts',
+    'metadata_problems',
     'sqlite_message_counts',
+    'sqlite_repeated_rows',
     'storage_files',
 ]
 
@@ -229,6 +232,16 @@ def storage_files(directory: Path) -> tuple[list[Path], str | None]:
         try:
             files = [directory / name for name in info['relative_file_paths']]
             existing = [path for path in files if path.is_file()]
+            unique: dict[Path, Path] = {}
+            repeated: list[str] = []
+            for path in existing:
+                if path.resolve() in unique:
+                    repeated.append(path.name)
+                unique.setdefault(path.resolve(), path)
+            if repeated:  # each file is read once (rosbags would read a repeated one twice)
+                return list(unique.values()), (
+                    f'{directory / "metadata.yaml"}: relative_file_paths lists '
+                    f'{", ".join(sorted(set(repeated)))} more than once; each file is read once')
             if existing:
                 return existing, None
             note = f'{directory / "metadata.yaml"}: lists no existing storage file'
@@ -251,10 +264,66 @@ def metadata_message_counts(directory: Path) -> dict[str, int] | None:
     try:
         for entry in info['topics_with_message_count']:
             name = str(entry['topic_metadata']['name'])
-            counts[name] = counts.get(name, 0) + int(entry['message_count'])
+            count = entry['message_count']
+            if not _is_count(count):
+                return None  # metadata_problems says why
+            counts[name] = counts.get(name, 0) + count
     except (KeyError, TypeError, ValueError):
         return None
     return counts
+
+
+def _is_count(value: object) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool) and value >= 0
+
+
+def metadata_problems(directory: Path) -> list[str]:
+    """What is wrong with the counts of a rosbag2 folder's ``metadata.yaml`` (one line each).
+
+    A ``message_count`` that is not a whole number >= 0 (``-5``, ``'many'``, ``2.5``) is not
+    trusted: the recording is then not known to be complete.
+    """
+    try:
+        info, _note = _metadata(directory)
+    except BagError:
+        return []
+    if info is None:
+        return []
+    entries = info.get('topics_with_message_count')
+    if entries is None:
+        return []
+    where = directory / 'metadata.yaml'
+    if not isinstance(entries, list):
+        return [f'{where}: topics_with_message_count is not a list; its counts are not used']
+    problems = []
+    for index, entry in enumerate(entries):
+        count = entry.get('message_count') if isinstance(entry, dict) else None
+        if not _is_count(count):
+            problems.append(f'{where}: topics_with_message_count[{index}]: message_count must '
+                            f'be a whole number >= 0, got {short_repr(count)}; the counts of '
+                            f'metadata.yaml are not used')
+    return problems
+
+
+def sqlite_repeated_rows(path: Path) -> int:
+    """Rows of a rosbag2 sqlite3 file's message table that repeat an earlier row exactly.
+
+    Same topic, timestamp and data under another id: a copy, never a second recording (0 when
+    the file cannot be read). sqlite3 bags carry no checksum, so this is what can be told.
+    """
+    try:
+        database = sqlite3.connect(f'file:{path}?mode=ro&immutable=1', uri=True)
+    except sqlite3.Error:
+        return 0
+    try:
+        (repeated,) = database.execute(
+            'SELECT COALESCE(SUM(copies - 1), 0) FROM (SELECT COUNT(*) AS copies FROM messages '
+            'GROUP BY topic_id, timestamp, data HAVING copies > 1)').fetchone()
+    except sqlite3.Error:
+        return 0
+    finally:
+        database.close()
+    return int(repeated)
 
 
 #: The largest MCAP summary section read for its message counts.
@@ -392,6 +461,10 @@ class _RosbagsSource:
         # sqlite3 counts per connection; MCAP from its statistics record
         self._topics = _topics_from_connections(connections, counted=True)
         self._connections = connections
+        #: The MCAP files it reads, for a scan when rosbags stops part way (a CRC mismatch).
+        self.mcap_files = [path] if storage == 'mcap' else [
+            file for file in storage_files(path)[0] if detect_storage(file) == 'mcap'
+        ] if path.is_dir() else []
 
     def topics(self) -> dict[str, TopicInfo]:
         return self._topics
@@ -419,6 +492,13 @@ _OP_STATISTICS: Final = 0x0B
 
 class _Truncated(Exception):  # noqa: N818 - internal control flow
     pass
+
+
+@dataclass(frozen=True)
+class _Rescued:
+    """The name of a source whose rest is being scanned (:meth:`BagReader._rescue`)."""
+
+    name: str
 
 
 def _string(view: memoryview, pos: int) -> tuple[str, int]:
@@ -558,10 +638,14 @@ class _McapScanner:
             raw = memoryview(bytes(records))
         else:
             try:
-                raw = memoryview(decompress(bytes(records), compression, size, crc))
+                raw = memoryview(decompress(bytes(records), compression, size, 0))
             except Exception as err:  # noqa: BLE001 - any decompressor failure: skip the chunk
                 self.problems.append(f'the chunk at byte {where} is unreadable ({err}); skipped')
                 return
+            if crc and crc32(raw) != crc:  # damaged somewhere inside: keep what still parses
+                self.problems.append(
+                    f'the chunk at byte {where} fails its CRC-32 check (damaged data); its '
+                    f'records were read as far as they parse, and some values may be wrong')
         found = []
         inner = 0
         while inner + 9 <= len(raw):
@@ -723,7 +807,30 @@ class BagReader:
         self.notes = tuple(notes)
         self.info = BagInfo(path=str(path), storage=storage, files=tuple(files),
                             topics=tuple(merged), salvaged=tuple(salvaged))
+        self._fewest: dict[str, tuple[int, str]] = {}
         self._expected = self._expected_counts()
+        self._check_inputs()
+
+    def _check_inputs(self) -> None:
+        """Add to :attr:`notes` what makes the recording not known to be whole before reading.
+
+        Bad ``message_count`` values in ``metadata.yaml`` and sqlite3 rows that repeat another.
+        """
+        notes = list(self.notes)
+        if self.path.is_dir():
+            notes += metadata_problems(self.path)
+        for name in self.info.files:
+            file = Path(name)
+            try:
+                if detect_storage(file) != 'sqlite3':
+                    continue
+            except BagError:
+                continue
+            repeated = sqlite_repeated_rows(file)
+            if repeated:
+                notes.append(f'{file}: {repeated} rows of the message table repeat another row '
+                             f'(same topic, time and data); they are read as they are')
+        self.notes = tuple(notes)
 
     def _expected_counts(self) -> dict[str, tuple[int, str]]:
         """Per topic, the most messages the recording says it holds, and who says so.
@@ -739,6 +846,8 @@ class BagReader:
             for topic, count in counts.items():
                 if count > expected.get(topic, (-1, ''))[0]:
                     expected[topic] = (count, source)
+                if count < self._fewest.get(topic, (count + 1, ''))[0]:
+                    self._fewest[topic] = (count, source)
 
         if self.path.is_dir():
             counts = metadata_message_counts(self.path)
@@ -893,6 +1002,11 @@ class BagReader:
                         f'{topic}: {err}'))
                     self.problems.append(failed[-1])
                     done = True
+                    rescue = self._rescue(source, topic, read + len(data))
+                    if rescue is not None:  # the rest, record by record, past the damage
+                        iterator, source, done = rescue, _Rescued(source.name), False
+                        self.problems[-1] = failed[-1] = failed[-1] + (
+                            '; the rest was scanned record by record')
                 else:
                     done = len(data) < chunk_size
                 read += len(data)
@@ -901,9 +1015,37 @@ class BagReader:
             total += read
         self._check_count(topic, total, failed)
 
+    def _rescue(self, source: _Source, topic: str, skip: int
+                ) -> Iterator[tuple[int, bytes]] | None:
+        """The messages after the first ``skip`` of an MCAP source rosbags stopped reading.
+
+        rosbags gives up at the first chunk that fails its CRC; the scanner reads every chunk,
+        keeping what parses and noting each damaged one in :attr:`problems`.
+        """
+        files = getattr(source, 'mcap_files', None)
+        if not files or len(files) != 1:
+            return None
+        try:
+            scanner = _McapScanner(files[0])
+        except BagError:
+            return None
+
+        def messages() -> Iterator[tuple[int, bytes]]:
+            try:
+                yield from islice(scanner.messages(topic), skip, None)
+            except ReaderError as err:
+                self.problems.append(_one_line(f'{files[0]}: {err}'))
+        return messages()
+
     def _check_count(self, topic: str, read: int, failed: Sequence[str]) -> None:
         """Note a shortfall against :meth:`expected_count`; raise when nothing was readable."""
         expected = self.expected_count(topic)
+        fewest = self._fewest.get(topic)
+        if fewest is not None and read > fewest[0]:
+            count, source = fewest
+            self.problems.append(f'{self.path}: read {read} messages on {topic}, {read - count} '
+                                 f'more than the {count} that {source} counts; the recording '
+                                 f'holds messages twice or its count is wrong')
         if expected is not None and read < expected[0]:
             count, source = expected
             shortfall = f'read {read} of the {count} messages on {topic} that {source} counts'

@@ -51,7 +51,8 @@ from spring_balance_ros.cli.output_paths import (
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import BalanceConfig, load_config
 from spring_balance_ros.interface.stream_merger import DEFAULT_MAX_ENTRIES
-from spring_balance_ros.interface.topics import OUTPUT_NAMESPACE, validate_namespace
+from spring_balance_ros.interface.topics import (
+    OUTPUT_NAMESPACE, validate_namespace, validate_topic_name)
 
 COMMAND = 'bag'
 HELP = ('analyse joint_states recordings (rosbag2, MCAP or sqlite3): torques, efficiency and '
@@ -184,10 +185,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         raise InputError(f'--chunk-size must be at least 1, got {args.chunk_size}')
     if args.max_entries < 1:
         raise InputError(f'--max-entries must be at least 1, got {args.max_entries}')
-    try:
-        validate_namespace(args.namespace)
-    except ValueError as err:
-        raise InputError(f'--namespace: {err}') from None
+    for option, value, validate in (('--namespace', args.namespace, validate_namespace),
+                                    ('--topic', args.topic, validate_topic_name)):
+        try:
+            validate(value)
+        except ValueError as err:
+            raise InputError(f'{option}: {err}') from None
     scheduler = None if args.scheduler is None else parse_scheduler(args.scheduler)
     inputs = [str(path) for path in args.inputs]
     config = str(args.config) if args.config else str(resources.config_path())

@@ -26,6 +26,7 @@ from spring_balance_ros.cli.output_paths import add_force_option, config_inputs,
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.core.workspace import workspace_ranges
+from spring_balance_ros.interface.topics import validate_topic_name
 
 COMMAND = 'simulate'
 HELP = ('write a rosbag2 joint_states recording of a smooth trajectory through the workspace '
@@ -51,6 +52,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
+    try:
+        validate_topic_name(args.topic)
+    except ValueError as err:
+        raise InputError(f'--topic: {err}') from None
     if not args.duration > 0:
         raise InputError(f'--duration must be positive, got {args.duration}')
     if not args.rate > 0:

@@ -44,6 +44,7 @@ __all__ = [
     'OutputTopic',
     'output_topic_name',
     'validate_namespace',
+    'validate_topic_name',
 ]
 
 JOINT_STATE: Final = 'sensor_msgs/msg/JointState'
@@ -95,31 +96,63 @@ def output_topic_name(field: str, *, namespace: str = OUTPUT_NAMESPACE) -> str:
 
 #: One token of a fully qualified ROS 2 name: alphanumerics and underscores, not starting with a
 #: digit (what rmw's ``rmw_validate_full_topic_name`` accepts between slashes).
-_TOKEN: Final = re.compile(r'[A-Za-z_][A-Za-z0-9_]*')
+_TOKEN: Final = re.compile(r'[A-Za-z_][A-Za-z0-9_]*', re.ASCII)
+
+
+#: The longest fully qualified topic name rmw accepts (``RMW_TOPIC_MAX_NAME_LENGTH``, 255 - 8).
+MAX_TOPIC_LENGTH: Final = 247
+#: The longest namespace rmw accepts (``RMW_NAMESPACE_MAX_NAME_LENGTH``).
+MAX_NAMESPACE_LENGTH: Final = 245
 
 
 def validate_namespace(namespace: str) -> str:
     """Return ``namespace`` if it is a fully qualified ROS 2 namespace, else raise ValueError.
 
     A namespace is ``/`` or ``/token(/token)*`` where each token matches
-    ``[A-Za-z_][A-Za-z0-9_]*``; no trailing ``/``, no ``~`` or substitutions (a bag has no
-    node to expand them against).
+    ``[A-Za-z_][A-Za-z0-9_]*``, at most :data:`MAX_NAMESPACE_LENGTH` characters; no trailing
+    ``/``, no ``~`` or substitutions (a bag has no node to expand them against). The same rules
+    as ``rclpy.validate_namespace`` (a test compares the two).
 
     Raises
     ------
     ValueError
         Naming what is wrong.
     """
-    if not namespace.startswith('/'):
-        raise ValueError(f'{namespace!r} is not absolute (it must start with /)')
     if namespace == '/':
         return namespace
-    if namespace.endswith('/'):
-        raise ValueError(f'{namespace!r} ends with /')
-    for token in namespace[1:].split('/'):
+    return _validate_name(namespace, 'namespace', MAX_NAMESPACE_LENGTH)
+
+
+def validate_topic_name(topic: str) -> str:
+    """Return ``topic`` if it is a fully qualified ROS 2 topic name, else raise ValueError.
+
+    ``/token(/token)*`` with the tokens of :func:`validate_namespace`, at most
+    :data:`MAX_TOPIC_LENGTH` characters: ``rclpy.validate_full_topic_name``'s rules (a test
+    compares the two). A bag stores topics fully qualified, so no relative name is taken.
+
+    Raises
+    ------
+    ValueError
+        Naming what is wrong.
+    """
+    return _validate_name(topic, 'topic name', MAX_TOPIC_LENGTH)
+
+
+def _validate_name(name: str, what: str, longest: int) -> str:
+    if not isinstance(name, str) or not name:
+        raise ValueError(f'the {what} is empty (it must be absolute: start with /)')
+    quoted = repr(name) if len(name) <= 60 else repr(name[:57]) + '...'
+    if not name.startswith('/'):
+        raise ValueError(f'{quoted} is not absolute (it must start with /)')
+    if name.endswith('/'):
+        raise ValueError(f'{quoted} ends with /')
+    if len(name) > longest:
+        raise ValueError(f'{quoted} is {len(name)} characters, more than the {longest} of a '
+                         f'ROS {what}')
+    for token in name[1:].split('/'):
         if not token:
-            raise ValueError(f'{namespace!r} has an empty token (//)')
+            raise ValueError(f'{quoted} has an empty token (//)')
         if not _TOKEN.fullmatch(token):
-            raise ValueError(f'{namespace!r}: token {token!r} is not a ROS name (letters, '
-                             'digits and underscores, not starting with a digit)')
-    return namespace
+            raise ValueError(f'{quoted}: token {token!r} is not a ROS name (letters, digits '
+                             f'and underscores, not starting with a digit)')
+    return name

@@ -223,7 +223,7 @@ def test_retune_text_and_plots(cli, tmp_path):
     (('design', '--configurations', '0'), 'links must be'),
     (('design', DEFAULT, '--configurations', '2'), 'no CONFIG'),
     (('design', '--solve', 's14.k'), 'needs a CONFIG'),
-    (('design', '--configurations', 'two'), 'invalid int'),
+    (('design', '--configurations', 'two'), 'not a whole number'),
     (('design', str(CONFIG_DIR / 'missing.yaml'), '--solve', 's14.k'), 'missing.yaml'),
     (('retune', DEFAULT, '--payload-mass', 'heavy'), '--payload-mass'),
     (('retune', DEFAULT, '--payload-mass', '9', '--payload-com', '1,2'), '3 values'),

@@ -24,6 +24,7 @@ import csv
 import os
 from pathlib import Path
 import shutil
+import struct
 
 import numpy as np
 import pytest
@@ -96,7 +97,7 @@ def refused(cli, root: Path, *argv: str, reason: str = '') -> str:
     (('bag', 'rec', '--report', 'rec/'), 'is the input'),
     (('bag', 'rec', '--report', 'rec/plots'), 'lies inside the input'),
     (('bag', 'rec', '--out', 'rec'), 'is the input'),
-    (('bag', 'rec', 'rec', '--out', 'rec'), 'is the input'),
+    (('bag', 'rec', 'rec', '--out', 'rec'), 'the same recording'),
     (('bag', 'rec', '--report', '.'), 'contains the input'),
     # a storage file given alone still protects the rosbag2 folder around it
     (('bag', 'rec/rec.mcap', '--csv', 'rec/metadata.yaml'), 'is the input'),
@@ -274,15 +275,19 @@ def test_plots_that_exist_are_refused_then_replaced(cli, work):
 # -- a run that fails leaves nothing ------------------------------------------------------------
 
 def damaged_copy(source: Path, target: Path) -> Path:
-    """Return ``source`` with 256 bytes of its chunk overwritten.
+    """Return ``source`` with the first 256 bytes of its chunk's records overwritten.
 
-    Its summary still says 51 messages and rosbags opens it, but no message can be read.
+    Its summary still says 51 messages and rosbags opens it, but no message can be read: the
+    chunk fails its CRC, and a scan finds nothing after a broken first record (magic, header
+    record, then the chunk: opcode, length and 40 bytes of fixed fields before its records).
     """
     shutil.copytree(source, target)
     storage = target / f'{source.name}.mcap'
     content = bytearray(storage.read_bytes())
-    middle = len(content) // 3
-    content[middle:middle + 256] = np.random.default_rng(7).integers(
+    chunk = 8 + 9 + struct.unpack_from('<Q', content, 9)[0]
+    assert content[chunk] == 0x06
+    records = chunk + 9 + 40
+    content[records:records + 256] = np.random.default_rng(7).integers(
         0, 256, 256, dtype=np.uint8).tobytes()
     storage.write_bytes(bytes(content))
     return target

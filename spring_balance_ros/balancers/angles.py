@@ -28,6 +28,23 @@ LINK1_RANGE_DEG = (-90.0, 90.0)
 """The paper's range of theta1 (section 3.1.3)."""
 PHI_RANGE_DEG = (18.0, 162.0)
 """The paper's range of the parallelogram angle phi (section 3.1.3 iii)."""
+MAX_GRID_POINTS = 1_000_000
+"""The most samples a grid may have (a step of 1e-6 deg would ask for 1.8e8 and never end)."""
+
+
+def grid_count(what: str, low: float, high: float, step: float) -> int:
+    """Samples of a grid over ``[low, high]`` at most ``step`` apart, ends included.
+
+    count = ceil((high - low) / step) + 1, refused with :class:`BalancerError` above
+    :data:`MAX_GRID_POINTS` before anything is allocated.
+    """
+    if low == high:
+        return 1
+    count = math.ceil((high - low) / step - 1e-9) + 1
+    if count > MAX_GRID_POINTS:
+        raise BalancerError(f'{what} step {step:g} over [{low:g}, {high:g}] gives {count:.3g} '
+                            f'samples, more than {MAX_GRID_POINTS}; use a larger step')
+    return int(count)
 
 
 def angle_grid(range_deg: Sequence[float] = LINK1_RANGE_DEG, *,
@@ -43,7 +60,7 @@ def angle_grid(range_deg: Sequence[float] = LINK1_RANGE_DEG, *,
     """
     low, high = check_bounds('angle range', range_deg)
     step = check_positive('angle step', step_deg)
-    count = int(math.ceil((high - low) / step - 1e-9)) + 1
+    count = grid_count('angle', low, high, step)
     return np.radians(np.linspace(low, high, count))
 
 
@@ -73,5 +90,8 @@ def parallelogram_angles(theta1_range_deg: Sequence[float] = LINK1_RANGE_DEG,
             f'parallelogram is singular at phi = 0 and 180 deg')
     theta1 = angle_grid(theta1_range_deg, step_deg=step_deg)
     phi = angle_grid(phi_range_deg, step_deg=step_deg)
+    if theta1.size * phi.size > MAX_GRID_POINTS:
+        raise BalancerError(f'step {step_deg:g} deg gives {theta1.size} x {phi.size} (theta1, '
+                            f'phi) samples, more than {MAX_GRID_POINTS}; use a larger step')
     theta1_grid, phi_grid = np.meshgrid(theta1, phi)
     return theta1_grid, phi_grid + theta1_grid - math.pi

@@ -32,6 +32,7 @@ from typing import Sequence
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
+from spring_balance_ros.balancers.angles import grid_count
 from spring_balance_ros.balancers.designs import design_pivot, SpringChoice
 from spring_balance_ros.balancers.errors import (
     BalancerError, check_angles, check_bounds, check_positive)
@@ -40,6 +41,9 @@ from spring_balance_ros.core.errors import DesignError
 
 DEFAULT_ANGLE_BOUNDS_DEG = (60.0, 120.0)
 DEFAULT_RATIO_BOUNDS = (2.0, 6.0)
+#: The most (pivot angle, pivot ratio, sample angle) evaluations of the coarse grid (about 20 s
+#: of work at most; the defaults need 1e5).
+MAX_GRID_EVALUATIONS = 100_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,11 +88,11 @@ class PivotOptimum:
     evaluations: int
 
 
-def _axis(bounds: tuple[float, float], step: float) -> np.ndarray:
+def _axis(what: str, bounds: tuple[float, float], step: float) -> np.ndarray:
     low, high = bounds
     if low == high:
         return np.array([low])
-    return np.linspace(low, high, int(math.ceil((high - low) / step - 1e-9)) + 1)
+    return np.linspace(low, high, grid_count(what, low, high, step))
 
 
 def mean_error_grid(*, crank: float, cmax: float, theta: np.ndarray,
@@ -165,8 +169,14 @@ def optimise_pivot(*, crank: float, cmax: float, theta: np.ndarray,
     if isinstance(spring, str):
         spring = SpringChoice(kind=spring)
 
-    angles = _axis(angle_bounds, angle_step)
-    ratios = _axis(ratio_bounds, ratio_step_value)
+    angles = _axis('pivot angle', angle_bounds, angle_step)
+    ratios = _axis('pivot ratio', ratio_bounds, ratio_step_value)
+    work = angles.size * ratios.size * theta.size
+    if work > MAX_GRID_EVALUATIONS:  # each (pivot, angle) pair is one torque evaluation
+        raise BalancerError(
+            f'the pivot grid ({angles.size} angles x {ratios.size} ratios) over {theta.size} '
+            f'samples is {work:.3g} evaluations, more than {MAX_GRID_EVALUATIONS:.3g}; use a '
+            f'larger --angle-step, --ratio-step or --step')
     grid = mean_error_grid(crank=crank, cmax=cmax, theta=theta, angles_deg=angles,
                            ratios=ratios, spring=spring)
     evaluations = grid.size

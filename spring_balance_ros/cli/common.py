@@ -20,7 +20,7 @@ import math
 from typing import Any, Sequence
 
 from spring_balance_ros.core.errors import SpringBalanceError
-from spring_balance_ros.core.validation import quantity_error, short_repr
+from spring_balance_ros.core.validation import quantity_error, short_repr, strict_number
 
 
 class InputError(SpringBalanceError):
@@ -32,11 +32,10 @@ def parse_numbers(text: str, *, option: str, count: int | None = None) -> list[f
     if not isinstance(text, str):  # argparse hands '--at=--' over as a list
         text = ' '.join(str(part) for part in text)
     parts = [part for part in text.replace(',', ' ').split() if part]
-    try:
-        values = [float(part) for part in parts]
-    except ValueError as err:
+    values = [strict_number(part) for part in parts]
+    if None in values:  # not decimal notation ('abc', '1_0', which float reads as 10)
         raise InputError(f'{option}: expected numbers separated by commas, got '
-                         f'{short_repr(text)}') from err
+                         f'{short_repr(text)}')
     if not all(math.isfinite(value) for value in values):
         raise InputError(f'{option}: values must be finite, got {short_repr(text)}')
     if count is not None and len(values) != count:

@@ -37,9 +37,12 @@ import importlib
 import json
 import sys
 from typing import Any, Sequence
+import warnings
 
 from spring_balance_ros import __version__
+from spring_balance_ros.cli.bounds import check_numbers, register_strict_types
 from spring_balance_ros.core.errors import SpringBalanceError
+from spring_balance_ros.core.native_stderr import capture_fd1, native_summary
 from spring_balance_ros.core.validation import one_line
 from spring_balance_ros.jsonable import json_safe
 
@@ -58,7 +61,14 @@ EXIT_BAD_INPUT = 2
 
 
 class OneLineErrorParser(argparse.ArgumentParser):
-    """An argument parser whose usage errors are one line on stderr and exit status 2."""
+    """An argument parser whose usage errors are one line on stderr and exit status 2.
+
+    Its ``float`` and ``int`` types are strict (``cli/bounds.py``): ``1_0`` is not 10.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        register_strict_types(self)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(EXIT_BAD_INPUT, f'{self.prog}: error: {message} (see --help)\n')
@@ -85,6 +95,29 @@ def build_parser() -> tuple[argparse.ArgumentParser, dict[str, Any]]:
     return parser, modules
 
 
+def _native_note(printed: str, caught: list[warnings.WarningMessage]) -> str:
+    """One line for what numerical code printed on stdout or warned while a subcommand ran.
+
+    LAPACK's parameter errors (C ``printf`` on descriptor 1) and numpy's RuntimeWarnings
+    (overflow, invalid value) would otherwise be many lines, and break ``--json``.
+    """
+    parts = []
+    text = native_summary(printed)
+    if text:
+        parts.append(f'a numerical library printed: {text}')
+    shown = []
+    for item in caught:
+        if issubclass(item.category, RuntimeWarning):
+            shown.append(one_line(str(item.message)))
+        else:  # not ours to fold: show it as Python would
+            warnings.showwarning(item.message, item.category, item.filename, item.lineno)
+    if shown:
+        distinct = list(dict.fromkeys(shown))
+        more = f' and {len(distinct) - 3} more' if len(distinct) > 3 else ''
+        parts.append(f'numpy warned: {"; ".join(distinct[:3])}{more}')
+    return '; '.join(parts)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit status."""
     parser, modules = build_parser()
@@ -93,10 +126,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as err:  # argparse exits 2 on bad usage already, 0 on --help
         return int(err.code or 0)
     module = modules[args.command]
+    native = ''
     try:
-        result = module.run(args)
+        check_numbers(args)
+        printed, caught = None, None
+        try:
+            with capture_fd1() as printed, warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter('always', RuntimeWarning)
+                result = module.run(args)
+        finally:  # the recorder is gone: other warnings are shown as Python shows them
+            native = _native_note(printed.text if printed is not None else '', caught or [])
     except SpringBalanceError as err:
-        print(f'spring_balance {args.command}: error: {one_line(str(err))}', file=sys.stderr)
+        print(f'spring_balance {args.command}: error: {one_line(str(err))}'
+              f'{f" ({native})" if native else ""}', file=sys.stderr)
         return EXIT_BAD_INPUT
     except MemoryError:
         print(f'spring_balance {args.command}: error: not enough memory for this request '
@@ -105,6 +147,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f'spring_balance {args.command}: interrupted', file=sys.stderr)
         return 130
+    if native:
+        print(f'spring_balance {args.command}: note: {native}', file=sys.stderr)
     if args.json:
         json.dump(json_safe(result), sys.stdout, indent=2, allow_nan=False)
         sys.stdout.write('\n')

@@ -24,6 +24,10 @@ points descriptor 2 at a temporary file for the duration of a ``with`` block and
 ``native_messages`` then turns what was printed into one line (the ``Error:``/``Warning:`` lines,
 without the source locations) so that it can be folded into the one-line error. Other text that
 reached descriptor 2 meanwhile (another thread's log line) is written back to it afterwards.
+
+``capture_fd1`` does the same for descriptor 1, where LAPACK prints its parameter errors; the
+command line runs every subcommand inside it (its own output is written afterwards), and
+``native_summary`` folds what was caught onto one line.
 """
 
 from __future__ import annotations
@@ -37,6 +41,7 @@ import threading
 from typing import Iterator
 
 _LOCK = threading.Lock()
+_STDOUT_LOCK = threading.Lock()
 _LOCATION = re.compile(r'^\s*at line \d+ in \S+\s*$')
 _LEVEL = re.compile(r'^(Error|Warning|Warn|Info|Debug):\s*(.*)$')
 
@@ -76,6 +81,61 @@ def capture_fd2() -> Iterator[CapturedText]:
                     _pass_through(captured.text)
         finally:
             os.close(saved)
+
+
+@contextmanager
+def capture_fd1() -> Iterator[CapturedText]:
+    """Redirect file descriptor 1 (stdout) into a temporary file inside the block.
+
+    LAPACK's ``xerbla`` (inside numpy and scipy) prints ``** On entry to DLASCL parameter number
+    4 had an illegal value`` with C's ``printf``, which no Python redirection sees; in a
+    ``--json`` run that text would break the JSON. Nothing is written back: the caller decides
+    what of ``text`` to report (:func:`native_summary`). Python's ``sys.stdout`` is flushed
+    before and after, so text printed earlier is not caught.
+    """
+    captured = CapturedText()
+    with _STDOUT_LOCK:
+        try:
+            saved = os.dup(1)
+        except OSError:
+            yield captured
+            return
+        try:
+            with tempfile.TemporaryFile(mode='w+b') as sink:
+                _flush(sys.stdout)
+                os.dup2(sink.fileno(), 1)
+                try:
+                    yield captured
+                finally:
+                    _flush(sys.stdout)
+                    os.dup2(saved, 1)
+                    sink.seek(0)
+                    captured.text = sink.read(1 << 20).decode('utf-8', errors='replace')
+        finally:
+            os.close(saved)
+
+
+def native_summary(text: str, *, limit: int = 160) -> str:
+    """What a native library printed, on one line of at most ``limit`` characters ('' if none).
+
+    The distinct lines, in order, joined by ``'; '`` and cut, with the count of lines when some
+    were dropped: ``** On entry to DLASCL parameter number 4 had an illegal value (16 lines)``.
+    """
+    lines = [line.strip(' *') for line in text.splitlines() if line.strip(' *')]
+    if not lines:
+        return ''
+    distinct = list(dict.fromkeys(lines))
+    summary = '; '.join(distinct)
+    if len(summary) > limit:
+        summary = summary[:limit - 3] + '...'
+    return summary if len(lines) == 1 else f'{summary} ({len(lines)} lines)'
+
+
+def _flush(stream: object) -> None:
+    try:
+        stream.flush()  # type: ignore[attr-defined]
+    except (AttributeError, OSError, ValueError):
+        pass
 
 
 def _flush_python_stderr() -> None:
@@ -127,4 +187,4 @@ def _pass_through(text: str) -> None:
             pass
 
 
-__all__ = ['capture_fd2', 'CapturedText', 'native_messages']
+__all__ = ['capture_fd1', 'capture_fd2', 'CapturedText', 'native_messages', 'native_summary']

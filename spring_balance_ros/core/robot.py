@@ -221,6 +221,9 @@ class Robot:
         self.all_joints = tuple(joints)
         self.actuated_joints = tuple(joint for joint in joints if joint.mimic_of is None)
         self.joint_names = tuple(joint.name for joint in self.actuated_joints)
+        if not self.joint_names:
+            raise ModelError(f'{source}: the robot has no moving joint (revolute, continuous or '
+                             f'prismatic): there is no torque for springs to balance')
         self._index = {name: index for index, name in enumerate(self.joint_names)}
         for joint in joints:
             if joint.mimic_of is not None and joint.mimic_of not in self._index:

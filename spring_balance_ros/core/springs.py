@@ -34,7 +34,7 @@ from typing import ClassVar, Union
 import numpy as np
 
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
-from spring_balance_ros.core.validation import short_repr
+from spring_balance_ros.core.validation import short_repr, strict_number
 
 ACTS = ('push', 'pull')
 """The ways a pneumatic spring can act on its two points."""
@@ -63,8 +63,11 @@ def check_number(name: str, value: object, *, positive: bool = False,
         The exception raised (the balancers pass their own).
     """
     try:
-        number = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
+        number = (strict_number(value) if isinstance(value, str)  # not '1_0' as 10
+                  else float(value))  # type: ignore[arg-type]
+        if number is None:
+            raise ValueError(value)
+    except (TypeError, ValueError, OverflowError):
         raise error(f'{name} must be a number, got {short_repr(value)}') from None
     if not math.isfinite(number):
         raise error(f'{name} must be finite, got {number!r}')

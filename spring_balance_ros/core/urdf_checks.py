@@ -160,14 +160,19 @@ def check_joint(joint: ElementTree.Element, source: str) -> None:
     moving = joint.get('type') not in ('fixed', 'floating')
     axis = joint.find('axis')
     if moving and axis is not None:
-        vector = check.numbers(axis, 'xyz', count=3, kind='any', default=(1, 0, 0))
+        vector = check.numbers(axis, 'xyz', count=3, kind='direction', default=(1, 0, 0))
         if float(np.linalg.norm(vector)) < AXIS_NORM_FLOOR:
             raise check.error('axis xyz', f'must be a non-zero vector, got {axis.get("xyz")!r}')
     limit = joint.find('limit')
     if limit is not None:
-        for attribute in ('lower', 'upper', 'effort', 'velocity'):
-            if limit.get(attribute) is not None:
-                check.number(limit, attribute, kind='any')
+        values = {attribute: check.number(limit, attribute, kind='any')
+                  for attribute in ('lower', 'upper', 'effort', 'velocity')
+                  if limit.get(attribute) is not None}
+        lower, upper = values.get('lower'), values.get('upper')
+        if joint.get('type') in ('revolute', 'prismatic') and lower is not None and (
+                upper is not None and lower > upper):
+            raise check.error('limit', f'lower {lower:g} is above upper {upper:g} (reversed '
+                                       f'limits: swap them)')
     mimic = joint.find('mimic')
     if mimic is not None:
         check.number(mimic, 'multiplier', kind='any', default=1.0)

@@ -79,6 +79,7 @@ QUANTITIES: dict[str, Quantity] = {
     'volume': Quantity('m^3', 1e3, positive=True),
     'polytropic_index': Quantity('', 10.0, positive=True),
     'inertia': Quantity('kg m^2', 1e12),
+    'direction': Quantity('', 1e6),  # a URDF axis: only its direction counts
     'any': Quantity('', 1e300),
 }
 
@@ -158,7 +159,8 @@ def quantity_error(value: Any, kind: str) -> str | None:
     """Why ``value`` is not an acceptable ``kind`` (a key of ``QUANTITIES``), or None.
 
     The rules, in order: a real number (not a bool), representable as a float (a huge integer
-    is not), finite, > 0 where the quantity must be positive, >= its minimum, and
+    is not), finite, > 0 where the quantity must be positive, >= its minimum (a minimum of 0
+    refuses -0.0, a sign typed by mistake), and
     abs(value) <= its magnitude.
     """
     quantity = QUANTITIES[kind]
@@ -175,6 +177,8 @@ def quantity_error(value: Any, kind: str) -> str | None:
         return f'must be positive, got {number:g}'
     if quantity.minimum is not None and number < quantity.minimum:
         return f'must be >= {quantity.minimum:g}{unit}, got {number:g}'
+    if quantity.minimum == 0.0 and number == 0.0 and math.copysign(1.0, number) < 0.0:
+        return f'must be >= 0{unit}, got -0 (a negative zero: drop the sign)'
     if 0.0 < abs(number) < quantity.smallest:
         return f'must be at least {quantity.smallest:g}{unit}, got {number:g}'
     if abs(number) > quantity.magnitude:
@@ -184,12 +188,34 @@ def quantity_error(value: Any, kind: str) -> str | None:
 
 
 def parse_float(text: str) -> float | None:
-    """A float from text (``'1.5'``, ``' 2e-3 '``), or None when it is not one."""
+    """A float from text (``'1.5'``, ``' 2e-3 '``), or None when it is not one.
+
+    Stricter than ``float``: ``'1_0'`` is not 10 (see :func:`strict_number`).
+    """
+    value = strict_number(text)
+    return None if value is None else float(value)
+
+
+#: A decimal number as a person types it: sign, digits, point, exponent; or nan / inf words.
+_NUMBER_TEXT = re.compile(r'\s*[+-]?(\d+\.?\d*(e[+-]?\d+)?|\.\d+(e[+-]?\d+)?|nan|inf|'
+                          r'infinity)\s*', re.IGNORECASE | re.ASCII)
+
+
+def strict_number(text: str) -> float | None:
+    """The float ``text`` spells in plain decimal notation, or None.
+
+    ``float`` also reads ``'1_0'`` (as 10, Python's digit grouping) and non-ASCII digits;
+    neither is how a number is written in a config or on a command line, so both are refused.
+    ``nan`` and ``inf`` are read (the callers refuse them with their own message); a value that
+    overflows (``1e999``) is ``inf``.
+    """
+    if not isinstance(text, str) or not _NUMBER_TEXT.fullmatch(text):
+        return None
     try:
         return float(text)
-    except (TypeError, ValueError, OverflowError):
+    except (ValueError, OverflowError):
         return None
 
 
-__all__ = ['MIN_GRAVITY', 'one_line', 'parse_float', 'QUANTITIES', 'Quantity',
+__all__ = ['MIN_GRAVITY', 'one_line', 'parse_float', 'QUANTITIES', 'Quantity', 'strict_number',
            'quantity_error', 'REVOLUTE_WORKSPACE_DEG', 'short_repr']

@@ -115,7 +115,8 @@ def workspace_ranges(
             ranges[index] = (-np.pi, np.pi)
         else:
             raise ConfigError(
-                f'joint {joint.name!r} has no limits in the URDF; give workspace.{joint.name}')
+                f'{robot.source}: joint {joint.name!r} has no limits in the URDF; give '
+                f'workspace.{joint.name}')
     return ranges
 
 

@@ -48,6 +48,7 @@ from spring_balance_ros.core.balance import BalanceOptions
 from spring_balance_ros.core.errors import SpringBalanceError
 from spring_balance_ros.core.robot import Robot
 from spring_balance_ros.core.springs import Linear, ZeroFreeLength
+from spring_balance_ros.core.validation import QUANTITIES, strict_number
 
 MIN_STIFFNESS = 1e-6  # N/m: "positive stiffness"
 ANGLE_BOUNDS_DEG = (-180.0, 180.0)
@@ -311,18 +312,37 @@ def resolve_bounds(
     return bounds
 
 
+#: The quantity (``core.validation.QUANTITIES``) of each field a bound may name.
+BOUND_QUANTITIES = {'a': 'distance', 'b': 'distance', 'alpha_deg': 'angle_deg',
+                    'beta_deg': 'angle_deg', 'stiffness': 'stiffness', 'force': 'force',
+                    'free_length': 'distance', 'preload': 'force', 'charge_pressure': 'pressure',
+                    'point': 'length', 'x': 'length', 'y': 'length', 'z': 'length'}
+
+
 def parse_bound(text: str) -> tuple[str, tuple[float, float]]:
-    """``'s14.a=0.05:0.5'`` -> ``('s14.a', (0.05, 0.5))``; an empty side is unbounded."""
+    """``'s14.a=0.05:0.5'`` -> ``('s14.a', (0.05, 0.5))``; an empty side is unbounded.
+
+    Each side given is a decimal number (not NaN; ``inf`` is unbounded, as an empty side) of a
+    sane magnitude for its field (``QUANTITIES``: a length within 1 km, ...), so that a bound
+    such as ``0:1e308`` is refused here instead of overflowing the fit.
+    """
     key, sep, value = text.partition('=')
     low, colon, high = value.partition(':')
-    try:
-        if not sep or not colon or not key.strip():
-            raise ValueError
-        pair = (float(low) if low.strip() else -math.inf,
-                float(high) if high.strip() else math.inf)
-    except ValueError as err:
-        raise ParameterError(f'--bound: expected SPRING.FIELD=LOW:HIGH, got {text!r}') from err
-    return key.strip(), pair
+    quoted = repr(text) if len(text) <= 60 else repr(text[:57]) + '...'
+    sides = [strict_number(side) if side.strip() else default
+             for side, default in ((low, -math.inf), (high, math.inf))]
+    if not sep or not colon or not key.strip() or None in sides or any(
+            math.isnan(side) for side in sides):
+        raise ParameterError(f'--bound: expected SPRING.FIELD=LOW:HIGH, got {quoted}')
+    field = key.strip().split('.')[-1]
+    quantity = QUANTITIES[BOUND_QUANTITIES.get(ALIASES.get(field, field), 'any')]
+    for side in sides:
+        if math.isfinite(side) and abs(side) > quantity.magnitude:
+            unit = f' {quantity.unit}' if quantity.unit else ''
+            raise ParameterError(f'--bound {key.strip()}: {side:g} is beyond the sane magnitude '
+                                 f'of +-{quantity.magnitude:g}{unit}; leave the side empty for '
+                                 f'no bound')
+    return key.strip(), (float(sides[0]), float(sides[1]))
 
 
 def is_zero_free_length(spring: Spring) -> bool:

@@ -87,9 +87,9 @@ URDF_MUTATIONS = (
     ('<joint name="joint2"', '<joint name="joint1"', True),
     ('<robot name="juang2022_3dof">',
      '<!DOCTYPE r [<!ENTITY x SYSTEM "file:///etc/passwd">]><robot name="&x;">', True),
-    ('<robot name="juang2022_3dof">', '<!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b '
-     '"&a;&a;&a;&a;&a;&a;&a;&a;&a;&a;"><!ENTITY c "&b;&b;&b;&b;&b;&b;&b;&b;&b;&b;">]>'
-     '<robot name="&c;">', True),
+    ('<robot name="juang2022_3dof">', '<!DOCTYPE r [<!ENTITY e0 "aaaaaaaaaa">' + ''.join(
+        f'<!ENTITY e{k} "' + f'&e{k - 1};' * 10 + '">' for k in range(1, 10))
+     + ']><robot name="&e9;">', True),  # billion laughs: 1e10 characters
 )
 
 

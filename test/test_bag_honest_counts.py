@@ -217,3 +217,22 @@ def test_the_same_recording_twice_is_refused(recordings, tmp_path, cli, second):
     assert code == 2 and out == ''
     assert err.count('\n') == 1 and 'the same recording' in err
     assert read_all(folder) == recordings[1]['mcap']  # nothing touched
+
+
+def test_a_log_time_beyond_int64_is_a_warning_not_a_traceback(recordings, tmp_path, cli):
+    """Found by bench/fuzz.py: a flipped top byte of a message's log time (u64 in MCAP)."""
+    folder = copy(recordings, 'mcap', tmp_path)
+    file = storage_file(folder)
+    content = bytearray(file.read_bytes())
+    (chunk_at, _stored, _computed) = chunks(bytes(content))[0]
+    (name_length,) = struct.unpack_from('<I', content, chunk_at + 9 + 28)
+    pos = chunk_at + 9 + 32 + name_length + 8  # the chunk's first record
+    while content[pos] != 0x05:  # skip the schema and channel records to the first message
+        pos += 9 + struct.unpack_from('<Q', content, pos + 1)[0]
+    log_time_at = pos + 9 + 2 + 4  # opcode, length, channel u16, sequence u32
+    content[log_time_at + 7] |= 0x80  # >= 2^63 ns
+    file.write_bytes(bytes(content))
+    code, out, err = cli('bag', str(folder), '--json')
+    assert code == 0 and 'Traceback' not in err
+    assert '"complete": false' in out and 'beyond 2^63 ns' in err
+    assert f'"messages": {RATE * DURATION + 1}' in out  # nothing dropped

@@ -81,6 +81,8 @@ def urdf_config(folder: Path, old: str, new: str) -> Path:
      ('pivot angle step', 'more than')),
     (('balancer', 'optimise', '--cmax', '10', '--crank', '0.1', '--angle-step', '0.001',
       '--ratio-step', '0.01'), ('evaluations', 'larger --angle-step')),
+    (('balancer', 'optimise', '--cmax', '10', '--crank', '0.1', '--angle-step=1e-320'),
+     ('pivot angle step', 'inf samples')),  # found by bench/fuzz.py: an OverflowError
     (('balancer', 'optimise', '--cmax', '10', '--crank', '0.1', '--step', '1e-7'),
      ('angle step', 'more than')),
     (('balancer', 'optimise', '--cmax', '1_0', '--crank', '0.1'), ('--cmax', "'1_0'")),
@@ -88,6 +90,8 @@ def urdf_config(folder: Path, old: str, new: str) -> Path:
       '--json'), ('--bound s14.b', '1e+308')),
     (('design', DEFAULT, '--solve', 's14.b', '--bound', 's14.b=nan:1'), ('--bound',)),
     (('design', DEFAULT, '--solve', 's14.b', '--bound', 's14.b=1_0:2'), ('--bound',)),
+    (('demo', '--duration', '1_0'), ('--duration', "'1_0'")),
+    (('demo', '--duration', '1e9'), ('--duration', 'at most')),
 ])
 def test_numbers_are_bounded_before_work(cli, argv, needles):
     refused(cli(*argv), *needles)

@@ -1011,9 +1011,28 @@ class BagReader:
                     done = len(data) < chunk_size
                 read += len(data)
                 if data:
-                    yield RawChunk(np.array(times, dtype=np.int64), data)
+                    yield self._raw_chunk(source.name, topic, times, data)
             total += read
         self._check_count(topic, total, failed)
+
+    def _raw_chunk(self, name: str, topic: str, times: list[int], data: list[bytes]
+                   ) -> RawChunk:
+        """The chunk; log times beyond int64 (a damaged record's) are a problem, not an error.
+
+        Such messages are kept with the log time of the message before them (or 0), so that
+        nothing is dropped and the count still matches.
+        """
+        try:
+            return RawChunk(np.array(times, dtype=np.int64), data)
+        except OverflowError:
+            pass
+        bad = [k for k, time in enumerate(times) if not 0 <= time < 2**63]
+        for k in bad:
+            times[k] = times[k - 1] if k and 0 <= times[k - 1] < 2**63 else 0
+        self.problems.append(f'{name}: {len(bad)} messages on {topic} have a log time beyond '
+                             f'2^63 ns (damaged records); the time of the message before is '
+                             f'used')
+        return RawChunk(np.array(times, dtype=np.int64), data)
 
     def _rescue(self, source: _Source, topic: str, skip: int
                 ) -> Iterator[tuple[int, bytes]] | None:

@@ -40,11 +40,11 @@ def grid_count(what: str, low: float, high: float, step: float) -> int:
     """
     if low == high:
         return 1
-    count = math.ceil((high - low) / step - 1e-9) + 1
-    if count > MAX_GRID_POINTS:
-        raise BalancerError(f'{what} step {step:g} over [{low:g}, {high:g}] gives {count:.3g} '
+    ratio = (high - low) / step  # a float: inf for a step of 1e-320
+    if not ratio < MAX_GRID_POINTS:
+        raise BalancerError(f'{what} step {step:g} over [{low:g}, {high:g}] gives {ratio:.3g} '
                             f'samples, more than {MAX_GRID_POINTS}; use a larger step')
-    return int(count)
+    return int(math.ceil(ratio - 1e-9)) + 1
 
 
 def angle_grid(range_deg: Sequence[float] = LINK1_RANGE_DEG, *,

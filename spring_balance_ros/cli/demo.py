@@ -34,6 +34,9 @@ import sys
 import time
 from typing import Any, TextIO
 
+from spring_balance_ros.cli.common import InputError
+from spring_balance_ros.core.validation import strict_number
+
 DEFAULT_DURATION_S = 10.0
 DEFAULT_RATE_HZ = 100.0
 DEFAULT_DOMAIN_ID = 42
@@ -49,11 +52,15 @@ HELP = ('run the node in process on a sweep of the arm through its workspace and
         'outputs live')
 
 
+#: The longest demo (s) and the fastest joint_states rate (Hz) accepted.
+MAX_DURATION_S = 86400.0
+MAX_RATE_HZ = 100000.0
+
+
 def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f'not a number: {text!r}') from None
+    value = strict_number(text)  # not '1_0' as 10
+    if value is None:
+        raise argparse.ArgumentTypeError(f'not a number: {text!r}')
     if not math.isfinite(value) or value <= 0.0:
         raise argparse.ArgumentTypeError(f'must be a positive number, got {text!r}')
     return value
@@ -151,6 +158,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from spring_balance_ros.node.node import (
         default_config_path, LATCHED_QOS, NODE_NAME, SpringBalanceNode)
 
+    if args.duration > MAX_DURATION_S or args.rate > MAX_RATE_HZ:
+        raise InputError(f'--duration is at most {MAX_DURATION_S:g} s and --rate at most '
+                         f'{MAX_RATE_HZ:g} Hz, got {args.duration:g} s at {args.rate:g} Hz')
     config_file = str(args.config) if args.config else str(default_config_path())
     config = load_config(config_file)
     if config.urdf_path is None:

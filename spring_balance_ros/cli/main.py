@@ -35,6 +35,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from typing import Any, Sequence
 import warnings
@@ -149,11 +150,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
     if native:
         print(f'spring_balance {args.command}: note: {native}', file=sys.stderr)
-    if args.json:
-        json.dump(json_safe(result), sys.stdout, indent=2, allow_nan=False)
-        sys.stdout.write('\n')
-    else:
-        sys.stdout.write(module.format_text(result).rstrip('\n') + '\n')
+    try:
+        if args.json:
+            json.dump(json_safe(result), sys.stdout, indent=2, allow_nan=False)
+            sys.stdout.write('\n')
+        else:
+            sys.stdout.write(module.format_text(result).rstrip('\n') + '\n')
+        sys.stdout.flush()
+    except BrokenPipeError:  # `| head`: the reader left; no traceback, and none at exit either
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
     return EXIT_OK
 
 

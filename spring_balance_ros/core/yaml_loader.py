@@ -36,6 +36,8 @@ from typing import Any
 import yaml
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
+from spring_balance_ros.core.validation import short_repr
+
 #: Alias uses (``*name``) accepted in one document; a config uses a handful at most.
 MAX_ALIASES = 100
 #: Nesting depth of collections accepted, aliases expanded.
@@ -92,13 +94,9 @@ class StrictSafeLoader(yaml.SafeLoader):  # pylint: disable=too-many-ancestors
                 except TypeError:  # an unhashable key: the base class reports it
                     continue
                 if duplicate:
-                    raise YamlLimitError(f'duplicate key {_key_text(key)}', key_node.start_mark)
+                    raise YamlLimitError(f'duplicate key {short_repr(key, 40)}',
+                                         key_node.start_mark)
         return super().construct_mapping(node, deep=deep)
-
-
-def _key_text(key: Any) -> str:
-    text = repr(key)
-    return text if len(text) <= 40 else text[:37] + '...'
 
 
 def check_node_graph(root: Node) -> None:

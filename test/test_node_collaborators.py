@@ -283,7 +283,8 @@ def test_threshold_values_are_checked_the_same_way_with_and_without_a_model(
     for model in (None, active):
         for change in ({params.WARN_ABSOLUTE: [math.nan]},
                        {params.ERROR_ABSOLUTE: [1.0, math.inf]},
-                       {params.WARN_ABSOLUTE: [1.0, 2.0], params.ERROR_ABSOLUTE: [1.0, 2.0, 3.0]}):
+                       {params.WARN_ABSOLUTE: [1.0, 2.0], params.ERROR_ABSOLUTE: [1.0, 2.0, 3.0]},
+                       {params.WARN_ABSOLUTE: [-1.0]}, {params.ERROR_ABSOLUTE: [-0.0]}):
             with pytest.raises(ParameterRejected, match='diagnostics.residual_'):
                 plan_change(change, values, config=default_config, active=model, latest=None,
                             description_text=None, build_model=None)

@@ -88,7 +88,8 @@ def _per_joint(name: str, values: Sequence[float], count: int) -> np.ndarray:
     Raises
     ------
     ValueError
-        When the length is neither 1 nor ``count`` or a value is not finite.
+        When the length is neither 1 nor ``count``, or a value is not finite or is negative
+        (``-0.0`` too: 0 is how "no override" is written, a sign on it is a typo).
     """
     array = np.asarray(list(values), dtype=float)
     if array.ndim != 1 or array.shape[0] not in (1, count):
@@ -96,6 +97,9 @@ def _per_joint(name: str, values: Sequence[float], count: int) -> np.ndarray:
                          f'joint, in model order), got {array.shape[0]}')
     if not np.all(np.isfinite(array)):
         raise ValueError(f'{name} must be finite, got {list(values)!r}')
+    if np.any(np.signbit(array)):
+        raise ValueError(f'{name} must be >= 0 N m (0: the fraction of the effort limit), got '
+                         f'{list(values)!r}')
     return np.broadcast_to(array, (count,)).copy()
 
 
@@ -117,7 +121,7 @@ def residual_thresholds(
         Thresholds as a fraction of each effort limit.
     warn_absolute, error_absolute
         One value for every joint or one per joint; a value > 0 replaces the fraction-based
-        threshold of that joint, 0 (or less) keeps it.
+        threshold of that joint, 0 keeps it (a negative value is refused).
 
     Raises
     ------

@@ -89,6 +89,33 @@ class Attachment:
 
 
 @dataclass(frozen=True)
+class Rail:
+    """An attachment point that slides on a straight rail (a lead-screw slider).
+
+    The point is ``p0 + t * along`` with ``p0`` the configured point, ``along`` a unit vector in
+    the link frame and ``t`` (m) within ``travel``, which holds 0 (the configured point).
+    ``field`` is ``proximal.point`` or ``distal.point``.
+    """
+
+    field: str
+    along: tuple[float, float, float]
+    travel: tuple[float, float]
+
+    @property
+    def side(self) -> str:
+        """``proximal`` or ``distal``."""
+        return self.field.partition('.')[0]
+
+    def moved(self, t: float) -> Rail:
+        """The same rail seen from the point moved by ``t``: its travel shifts by ``-t``."""
+        return Rail(self.field, self.along, (self.travel[0] - t, self.travel[1] - t))
+
+    def to_dict(self) -> dict[str, object]:
+        return {'field': self.field, 'along': [float(value) for value in self.along],
+                'travel': [float(value) for value in self.travel]}
+
+
+@dataclass(frozen=True)
 class Spring:
     """A spring joining a point of link ``proximal.link`` and one of ``distal.link``."""
 
@@ -96,7 +123,7 @@ class Spring:
     law: SpringLaw
     proximal: Attachment
     distal: Attachment
-    adjustable: tuple[str, ...] = field(default=())
+    adjustable: tuple[str | Rail, ...] = field(default=())
 
     def to_dict(self) -> dict[str, object]:
         """The spring as a config entry (what ``~/attachments`` and ``-o`` write)."""
@@ -104,7 +131,8 @@ class Spring:
         entry['proximal'] = self.proximal.to_dict(side='proximal')
         entry['distal'] = self.distal.to_dict(side='distal')
         if self.adjustable:
-            entry['adjustable'] = list(self.adjustable)
+            entry['adjustable'] = [item if isinstance(item, str) else item.to_dict()
+                                   for item in self.adjustable]
         return entry
 
 

@@ -29,7 +29,7 @@ from typing import Any, Mapping, Sequence
 
 import yaml
 
-from spring_balance_ros.core.attachments import Attachment, Spring
+from spring_balance_ros.core.attachments import Attachment, Rail, Spring
 from spring_balance_ros.core.balance import BalanceModel, BalanceOptions
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
 from spring_balance_ros.core.model_checks import check_model, check_workspace_ranges
@@ -341,18 +341,60 @@ def _parse_spring(source: str, index: int, raw: Any) -> Spring:
     law = _parse_law(fields, law_name)
     proximal = _parse_attachment(source, f'{where}.proximal', raw['proximal'], 'proximal')
     distal = _parse_attachment(source, f'{where}.distal', raw['distal'], 'distal')
-    adjustable = raw.get('adjustable', [])
-    if not isinstance(adjustable, list) or not all(isinstance(item, str) for item in adjustable):
-        raise fields.error('adjustable',
-                           f'must be a list of field names, got {short_repr(adjustable)}')
-    for item in adjustable:
-        if item not in ADJUSTABLE_FIELDS:
-            raise fields.error('adjustable', f'unknown field {short_repr(item)} '
-                               f'(allowed: {", ".join(ADJUSTABLE_FIELDS)})')
-        if item in ('a', 'alpha_deg') and not proximal.planar or (
-                item in ('b', 'beta_deg') and not distal.planar):
-            raise fields.error('adjustable', f'{item!r} needs a planar attachment, not a point')
+    adjustable = _parse_adjustable(fields, raw.get('adjustable', []), proximal, distal)
     return Spring(spring_name, law, proximal, distal, tuple(adjustable))
+
+
+def _parse_adjustable(fields: _Fields, raw: Any, proximal: Attachment, distal: Attachment
+                      ) -> list[str | Rail]:
+    """The ``adjustable`` list: field names, or rails ``{field, along, travel}``."""
+    if not isinstance(raw, list):
+        raise fields.error('adjustable', f'must be a list of field names or rails, got '
+                           f'{short_repr(raw)}')
+    result: list[str | Rail] = []
+    for index, item in enumerate(raw):
+        if isinstance(item, Mapping):
+            item = _parse_rail(_Fields(fields.source, f'{fields.where}: adjustable[{index}]',
+                                       item, ('field', 'along', 'travel')))
+            name = item.field
+        elif isinstance(item, str):
+            name = item
+            if item not in ADJUSTABLE_FIELDS:
+                raise fields.error('adjustable', f'unknown field {short_repr(item)} '
+                                   f'(allowed: {", ".join(ADJUSTABLE_FIELDS)}, or a rail '
+                                   f'{{field, along, travel}})')
+        else:
+            raise fields.error(f'adjustable[{index}]', f'must be a field name or a rail '
+                               f'{{field, along, travel}}, got {short_repr(item)}')
+        side = name.partition('.')[0]
+        if name in ('a', 'alpha_deg') and not proximal.planar or (
+                name in ('b', 'beta_deg') and not distal.planar):
+            raise fields.error('adjustable', f'{name!r} needs a planar attachment, not a point')
+        if name.endswith('.point') and (proximal if side == 'proximal' else distal).planar:
+            raise fields.error('adjustable', f'{name!r} needs a point attachment ({side}: '
+                               f'{{link, point: [x, y, z]}}), not a planar one')
+        if any((other if isinstance(other, str) else other.field) == name for other in result):
+            raise fields.error('adjustable', f'{name!r} is listed twice')
+        result.append(item)
+    return result
+
+
+def _parse_rail(fields: _Fields) -> Rail:
+    """``{field: distal.point, along: [x, y, z], travel: [lo, hi]}`` (``along`` normalised)."""
+    name = fields.string('field', choices=('proximal.point', 'distal.point'))
+    for key in ('along', 'travel'):
+        if not fields.has(key):
+            raise fields.error(key, 'missing')
+    along = fields.vector('along', kind='length')
+    norm = math.hypot(*along)
+    if not norm > 0.0:
+        raise fields.error('along', 'must not be the zero vector')
+    low, high = fields.vector('travel', length=2, kind='length')
+    if not low <= 0.0 <= high:
+        raise fields.error('travel', f'must be [low, high] with low <= 0 <= high (t = 0 is the '
+                           f'configured point), got [{low:g}, {high:g}]')
+    return Rail(name, tuple(value / norm for value in along),  # type: ignore[arg-type]
+                (float(low), float(high)))
 
 
 def parse_config(raw: Any, *, source: str = '<config>', base_dir: Path | None = None

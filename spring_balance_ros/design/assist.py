@@ -60,7 +60,8 @@ from spring_balance_ros.core.sampling import WorkspaceSampler
 from spring_balance_ros.core.springs import Linear, ZeroFreeLength
 from spring_balance_ros.design.floor import Floor, residual_floor
 from spring_balance_ros.design.parameters import (
-    AXES, MIN_STIFFNESS, Parameter, ParameterError, resolve_bounds, set_values, values_of)
+    AXES, bracket_reach, MIN_STIFFNESS, Parameter, ParameterError, resolve_bounds, set_values,
+    values_of)
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.spring_fit import fits_fast, SpringFit
 
@@ -71,7 +72,6 @@ DEFAULT_VALIDATION_SAMPLES = 8000
 DEFAULT_REGULARISATION = 1e-9
 VALIDATION_GAP = 0.03  # of the peak gravity torque: training and validation disagree
 JOINT_SCALE_FLOOR = 0.05  # weights use at least this share of the largest peak gravity
-MIN_POINT_BOX = 0.1  # m: the template's point box is at least +-this
 TEMPLATE_STIFFNESS = 1000.0  # N/m: placeholder before the linear solve
 FREE_DIRECTION_TOLERANCE = 1e-6
 P_NORMS = (8, 16, 32, 64)
@@ -110,22 +110,11 @@ class Template:
     point_bounds: Mapping[str, tuple[float, float]]
 
 
-def _longest_link(problem: DesignProblem, path: Sequence[int]) -> float:
-    neutral = problem.robot.tree.forward(np.zeros((1, problem.robot.model.nv)))
-    lengths = [float(np.linalg.norm(neutral.origin[0, child] - neutral.origin[0, body]))
-               for body, child in zip(path[:-1], path[1:]) if body != 0]
-    children = [child for child in range(1, problem.robot.tree.body_count)
-                if problem.robot.tree.parents[child] == path[-1]]
-    lengths += [float(np.linalg.norm(neutral.origin[0, child] - neutral.origin[0, path[-1]]))
-                for child in children]
-    return max([MIN_POINT_BOX] + lengths)
-
-
 def template_springs(problem: DesignProblem, text: str, *, seed: int = 0) -> Template:
     """ZFL springs between the named links with seeded starting points (module docstring).
 
     Each point's box is ``+-B`` per coordinate about its link origin, B the longest
-    joint-to-joint distance on the spring's path (at least ``MIN_POINT_BOX``).
+    joint-to-joint distance on the spring's path (``parameters.bracket_reach``).
     """
     robot = problem.robot
     names = {spring.name for spring in problem.springs}
@@ -148,7 +137,7 @@ def template_springs(problem: DesignProblem, text: str, *, seed: int = 0) -> Tem
             path = spring_path(robot, placeholder)
         except Exception as err:  # noqa: BLE001 -- a bad link pair is bad input
             raise ParameterError(f'--add-springs {proximal_link}:{distal_link}: {err}') from err
-        box = _longest_link(problem, path)
+        box = bracket_reach(robot, placeholder)
         rng = np.random.default_rng([seed, number])
         joint = path[1]
         origin, axis = frames.origin[0, joint], frames.axis[0, joint]

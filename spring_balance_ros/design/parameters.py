@@ -23,6 +23,9 @@ A parameter is written ``SPRING.FIELD`` (``s14.stiffness``, ``s24.b``, ``s14.pro
 ``b``, ``beta_deg``    planar distal attachment (alias ``beta``)
 ``proximal.point``     the three coordinates of a point attachment (``proximal.x`` / ``.y`` /
                        ``.z`` for one), in the link frame, m; likewise ``distal.*``
+``proximal.rail``      the travel t (m) of a point on its rail (a config ``adjustable`` entry
+                       ``{field: proximal.point, along, travel}``): the point is ``p0 + t u``,
+                       t = 0 the configured point; likewise ``distal.rail``
 law fields             ``force``, ``free_length``, ``preload``, ``charge_pressure`` (and any
                        other number of the spring's law)
 =====================  =========================================================================
@@ -31,7 +34,9 @@ Default bounds ("attachments on the link or a stated bracket length"): stiffness
 ``[MIN_STIFFNESS, inf)``; a distance in ``[0, r]`` with r the length of its link (joint to child
 joint; a terminal link: ``robot.link_lengths`` or twice its centre-of-mass distance; the ground:
 the reach of the links on the spring's path); angles in [-180, 180] deg; point coordinates
-within the robot's reach of their current value; free length and charge pressure positive.
+within the robot's reach of their current value (a re-tune's adjusters: the bracket box
+``+-B`` about the link origin, ``bracket_reach``, widened to hold the current point); a rail's
+travel; free length and charge pressure positive.
 A ``bounds`` mapping overrides them by ``SPRING.FIELD`` or, for every spring, by ``FIELD``.
 """
 
@@ -43,7 +48,7 @@ from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
-from spring_balance_ros.core.attachments import Attachment, Spring
+from spring_balance_ros.core.attachments import Attachment, Rail, Spring, spring_path
 from spring_balance_ros.core.balance import BalanceOptions
 from spring_balance_ros.core.errors import SpringBalanceError
 from spring_balance_ros.core.robot import Robot
@@ -52,6 +57,7 @@ from spring_balance_ros.core.springs import Linear, ZeroFreeLength
 MIN_STIFFNESS = 1e-6  # N/m: "positive stiffness"
 ANGLE_BOUNDS_DEG = (-180.0, 180.0)
 ALIASES = {'k': 'stiffness', 'alpha': 'alpha_deg', 'beta': 'beta_deg'}
+MIN_BRACKET_REACH = 0.1  # m: a bracket box is at least +-this about its link origin
 AXES = ('x', 'y', 'z')
 PLANAR_FIELDS = {'a': ('proximal', 'distance'), 'alpha_deg': ('proximal', 'angle_deg'),
                  'b': ('distal', 'distance'), 'beta_deg': ('distal', 'angle_deg')}
@@ -83,6 +89,16 @@ class Parameter:
     @property
     def is_angle(self) -> bool:
         return self.field in ('alpha_deg', 'beta_deg')
+
+    @property
+    def is_rail(self) -> bool:
+        return self.field.endswith('.rail')
+
+    @property
+    def is_point(self) -> bool:
+        """A point coordinate (``proximal.x`` .. ``distal.z``)."""
+        side, _, axis = self.field.partition('.')
+        return side in ('proximal', 'distal') and axis in AXES
 
 
 def _law_fields(spring: Spring) -> tuple[str, ...]:
@@ -171,9 +187,20 @@ def adjustable_parameters(springs: Sequence[Spring]) -> tuple[Parameter, ...]:
     result: list[Parameter] = []
     for spring in springs:
         for field in spring.adjustable:
+            if isinstance(field, Rail):
+                result.append(Parameter(spring.name, f'{field.side}.rail'))
+                continue
             result.extend(Parameter(spring.name, name)
                           for name in _canonical_fields(spring, field, text=spring.name))
     return tuple(result)
+
+
+def rail_of(spring: Spring, side: str) -> Rail:
+    """The rail of ``spring``'s ``side`` point (KeyError when it has none)."""
+    for item in spring.adjustable:
+        if isinstance(item, Rail) and item.side == side:
+            return item
+    raise KeyError(f'{spring.name}.{side}.rail')
 
 
 def get_value(spring: Spring, field: str) -> float:
@@ -182,6 +209,8 @@ def get_value(spring: Spring, field: str) -> float:
         side, attribute = PLANAR_FIELDS[field]
         return float(getattr(getattr(spring, side), attribute))
     side, _, axis = field.partition('.')
+    if axis == 'rail':
+        return 0.0  # a rail's travel is counted from the configured point
     if axis:
         return float(getattr(spring, side).point[AXES.index(axis)])
     return float(getattr(spring.law, field))
@@ -193,6 +222,14 @@ def _with_value(spring: Spring, field: str, value: float) -> Spring:
         attachment: Attachment = getattr(spring, side)
         return replace(spring, **{side: replace(attachment, **{attribute: float(value)})})
     side, _, axis = field.partition('.')
+    if axis == 'rail':  # the point moves along the rail; the rail stays where it is
+        rail = rail_of(spring, side)
+        attachment = getattr(spring, side)
+        point = tuple(float(p + value * u) for p, u in zip(attachment.point, rail.along))
+        adjustable = tuple(rail.moved(value) if item is rail else item
+                           for item in spring.adjustable)
+        return replace(spring, adjustable=adjustable,
+                       **{side: replace(attachment, point=point)})
     if axis:
         attachment = getattr(spring, side)
         point = list(attachment.point)
@@ -239,9 +276,38 @@ def _path_reach(robot: Robot, options: BalanceOptions, spring: Spring) -> float:
     return sum(link_length(robot, options, body) for body in bodies) or 1.0
 
 
+def bracket_reach(robot: Robot, spring: Spring) -> float:
+    """Half-width B of a point's bracket box: the longest link on the spring's path.
+
+    The joint-to-joint distances along the path and from the distal body to its child joints,
+    at least ``MIN_BRACKET_REACH`` (the box ``design --add-springs`` fits the points in).
+    """
+    path = spring_path(robot, spring)
+    tree = robot.tree
+    neutral = tree.forward(np.zeros((1, robot.model.nv)))
+    lengths = [float(np.linalg.norm(neutral.origin[0, child] - neutral.origin[0, body]))
+               for body, child in zip(path[:-1], path[1:]) if body != 0]
+    lengths += [float(np.linalg.norm(neutral.origin[0, child] - neutral.origin[0, path[-1]]))
+                for child in range(1, tree.body_count) if tree.parents[child] == path[-1]]
+    return max([MIN_BRACKET_REACH] + lengths)
+
+
+def bracket_bounds(robot: Robot, spring: Spring, field: str) -> tuple[float, float]:
+    """A point coordinate's bound as built: ``[-B, B]`` about the link origin (B of
+    ``bracket_reach``), widened to hold the current value; a rail's ``travel``."""
+    side, _, axis = field.partition('.')
+    if axis == 'rail':
+        return rail_of(spring, side).travel
+    reach = bracket_reach(robot, spring)
+    value = get_value(spring, field)
+    return (min(-reach, value), max(reach, value))
+
+
 def default_bounds(robot: Robot, options: BalanceOptions, spring: Spring, field: str
                    ) -> tuple[float, float]:
     """Bounds of ``field`` on ``spring`` (see the module docstring)."""
+    if field.endswith('.rail'):
+        return rail_of(spring, field.partition('.')[0]).travel
     if field == 'stiffness':
         return (MIN_STIFFNESS, math.inf)
     if field in ('alpha_deg', 'beta_deg'):
@@ -269,11 +335,15 @@ def resolve_bounds(
     springs: Sequence[Spring],
     parameters: Sequence[Parameter],
     overrides: Mapping[str, tuple[float, float]] | None = None,
+    *,
+    as_built: bool = False,
 ) -> np.ndarray:
     """``(P, 2)`` bounds of ``parameters``: defaults, overridden by ``SPRING.FIELD`` or ``FIELD``.
 
     A ``.point`` key (``s1.distal.point``, or ``distal.point`` for every spring) bounds each of
-    the three coordinates: a point's bound is a box.
+    the three coordinates: a point's bound is a box. ``as_built`` (a re-tune's adjusters): point
+    coordinates default to their bracket box (``bracket_bounds``) instead of the reach about
+    their current value.
 
     Raises
     ------
@@ -306,8 +376,10 @@ def resolve_bounds(
     bounds = np.empty((len(parameters), 2))
     for row, parameter in enumerate(parameters):
         spring = by_name[parameter.spring]
-        bounds[row] = canonical.get(parameter.key, canonical.get(
-            parameter.field, default_bounds(robot, options, spring, parameter.field)))
+        default = (bracket_bounds(robot, spring, parameter.field)
+                   if as_built and parameter.is_point
+                   else default_bounds(robot, options, spring, parameter.field))
+        bounds[row] = canonical.get(parameter.key, canonical.get(parameter.field, default))
     return bounds
 
 

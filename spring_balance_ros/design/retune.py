@@ -14,24 +14,36 @@
 
 """Re-tune spring attachments for a new payload, stiffness fixed.
 
-Each spring's ``adjustable`` fields (the config says what may move: usually a and b) are the
-unknowns of ``solve``, for the robot carrying the new payload; everything else is kept. For ZFL
-springs on a planar chain these are Juang et al. 2022, eq. 16a/16b with the payload's gravitational
-pseudo-stiffnesses (eq. 32), whose solutions for its efficient configurations are the closed forms
-of its Table 2, e.g. for Lambda_3-1 with the payload at the end link's CoM:
+Each spring's ``adjustable`` fields (what the config says may move: a and b of a planar chain,
+a point within its bracket box, a point on a rail) are the unknowns, for the robot carrying the
+new payload; everything else is kept. For ZFL springs on a planar chain these are Juang et al.
+2022, eq. 16a/16b with the payload's gravitational pseudo-stiffnesses (eq. 32), whose solutions
+for its efficient configurations are the closed forms of its Table 2, e.g. for Lambda_3-1 with
+the payload at the end link's CoM:
 
     A'_14 = abs(G'_13) / k_14,   B'_14 = B'_24 = abs(G'_14) / abs(G'_13),
     (A B)'_34 = (k_14 + k_24) / k_34 * abs(G'_14) / abs(G'_13),   S_12 unchanged.
 
-``retune`` is what the node's ``~/retune`` service calls: it returns the springs to swap in and a
-readable summary, or raises ``DesignError`` (springs unchanged; ``error.best`` is the best
-``RetuneResult`` found) when no attachment within bounds balances the payload.
+On a 3-D arm the adjusters of ZFL and linear springs are fitted by ``retune_fit`` (warm start
+from the springs in use, analytic Jacobian, a training sample sized to the adjusters).
+
+Success is judged by what the adjusters can reach. The joints the adjustable springs reach
+(their paths cross them) are the only ones whose residual can change. Over the workspace
+check (the sampler, plus the floor's witness poses) each joint u reports its peak residual
+before and after, and the share of its peak gravity torque carried, ``1 - peak abs(r_u) /
+peak abs(g_u)``, before, after and at most: ``1 - F_u / peak abs(g_u)`` with ``F_u`` the floor of
+``design.floor`` (what the joints no spring follows keep, whatever the springs). Without a
+tolerance a re-tune succeeds when it lowers the largest peak residual over the reached joints
+(or that is already within ``DEFAULT_RELATIVE_TOLERANCE`` of the peak gravity); with one, when
+every reached joint is within it. Otherwise ``DesignError`` (springs unchanged; ``error.best``
+is the ``RetuneResult`` found).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+import math
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -40,12 +52,21 @@ from spring_balance_ros.core.balance import BalanceModel
 from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.core.robot import Payload
-from spring_balance_ros.design.parameters import adjustable_parameters, ParameterError
-from spring_balance_ros.design.problem import DesignProblem
-from spring_balance_ros.design.solve import (
-    DEFAULT_STARTS, infeasible_message, solve_problem, SolveResult)
+from spring_balance_ros.design.floor import residual_floor, spring_joint_mask
+from spring_balance_ros.design.parameters import (
+    adjustable_parameters, ParameterError, resolve_bounds, set_values)
+from spring_balance_ros.design.planar import exact_chain
+from spring_balance_ros.design.problem import (
+    BalanceCheck, DEFAULT_RELATIVE_TOLERANCE, DesignProblem)
+from spring_balance_ros.design.retune_fit import fit_adjusters, fits_adjusters
+from spring_balance_ros.design.solve import DEFAULT_STARTS, solve_problem, SolveResult
 
 UNITS = {'a': 'm', 'b': 'm', 'alpha_deg': 'deg', 'beta_deg': 'deg', 'stiffness': 'N/m'}
+FLOOR_A_POINTS = 256  # the floor's sample (a true lower bound at any size; see design.floor)
+FLOOR_B_POINTS = 32
+IMPROVEMENT = 1e-6  # relative: a lower peak residual by less than this is no improvement
+
+Progress = Callable[[int, int], None]
 
 
 @dataclass(frozen=True)
@@ -74,6 +95,17 @@ class Change:
         return f'{self.key} {self.before:.6g} -> {self.after:.6g}{" " + unit if unit else ""}'
 
 
+def _share(residual: np.ndarray, gravity: np.ndarray) -> np.ndarray:
+    """``1 - residual / gravity`` per joint; NaN where the joint carries no gravity."""
+    has = gravity > 1e-9 * float(gravity.max(initial=0.0))
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return np.where(has, 1.0 - residual / np.where(has, gravity, 1.0), np.nan)
+
+
+def _fractions(values: np.ndarray) -> list[float | None]:
+    return [None if math.isnan(value) else float(value) for value in values]
+
+
 @dataclass(frozen=True, eq=False)
 class RetuneResult:
     """The outcome of a re-tune (or, inside a DesignError, the best found).
@@ -87,12 +119,16 @@ class RetuneResult:
     changes
         Every adjustable parameter, before and after (unchanged ones included).
     max_abs_residual_before, max_abs_residual_after
-        Largest ``abs(residual_torque)`` per joint over the workspace with the new payload: with
-        the old springs, and with the re-tuned ones.
-    tolerance, feasible
-        The balance tolerance (N m) and whether the re-tuned springs meet it.
+        Largest ``abs(residual_torque)`` per joint over the workspace check with the new
+        payload: with the old springs, and with the re-tuned ones.
+    peak_gravity, floor, reached
+        Per joint: the peak ``abs(gravity_torque)`` over the same check, the floor (N m) and
+        whether an adjustable spring reaches the joint.
+    tolerance, feasible, improved
+        The explicit tolerance (N m; None: none), whether the re-tune succeeded (module
+        docstring) and whether it lowered the residual.
     solve
-        The underlying ``SolveResult`` (method, bounds, free directions, check grid).
+        The underlying ``SolveResult`` (method, bounds, free directions, check).
     config
         The config with the new payload and springs, when re-tuning started from a config.
     """
@@ -104,11 +140,16 @@ class RetuneResult:
     changes: tuple[Change, ...]
     max_abs_residual_before: np.ndarray
     max_abs_residual_after: np.ndarray
-    tolerance: float
+    tolerance: float | None
     feasible: bool
     joint_names: tuple[str, ...]
     solve: SolveResult
     config: BalanceConfig | None = None
+    peak_gravity: np.ndarray | None = None
+    floor: np.ndarray | None = None
+    reached: np.ndarray | None = None
+    improved: bool = True
+    check_before: BalanceCheck | None = None
 
     @property
     def changed(self) -> tuple[Change, ...]:
@@ -116,18 +157,65 @@ class RetuneResult:
         return tuple(change for change in self.changes
                      if abs(change.delta) > 1e-12 * max(1.0, abs(change.before)))
 
+    @property
+    def carried_before(self) -> np.ndarray:
+        """Per joint, the share of the peak gravity torque carried with the old springs."""
+        return _share(self.max_abs_residual_before, self._gravity)
+
+    @property
+    def carried_after(self) -> np.ndarray:
+        return _share(self.max_abs_residual_after, self._gravity)
+
+    @property
+    def carried_at_most(self) -> np.ndarray:
+        """``1 - floor / peak g`` at the reached joints; elsewhere what is carried (no change)."""
+        floor = self.floor if self.floor is not None else np.zeros_like(self._gravity)
+        reached = self._reached
+        return np.where(reached, _share(np.minimum(floor, self.max_abs_residual_after),
+                                        self._gravity), self.carried_before)
+
+    @property
+    def _gravity(self) -> np.ndarray:
+        return (self.peak_gravity if self.peak_gravity is not None
+                else np.full(len(self.joint_names), np.nan))
+
+    @property
+    def _reached(self) -> np.ndarray:
+        return (self.reached if self.reached is not None
+                else np.ones(len(self.joint_names), dtype=bool))
+
+    def figures(self) -> str:
+        """``joint |r| 9.58 -> 2.1 N m, carried 88 -> 97 % (at most 98 %)`` per reached joint."""
+        parts = []
+        for index in np.flatnonzero(self._reached):
+            text = (f'{self.joint_names[index]} |r| {self.max_abs_residual_before[index]:.3g} -> '
+                    f'{self.max_abs_residual_after[index]:.3g} N m')
+            shares = [self.carried_before[index], self.carried_after[index],
+                      self.carried_at_most[index]]
+            if not any(math.isnan(value) for value in shares):
+                text += (f', carried {100 * shares[0]:.1f} -> {100 * shares[1]:.1f} % (at most '
+                         f'{100 * shares[2]:.1f} %)')
+            parts.append(text)
+        return '; '.join(parts)
+
     def summary(self) -> str:
-        """One readable paragraph (the ``~/retune`` service's message)."""
+        """One line with the figures (the ``~/retune`` service's message)."""
         payload = self.payload
         where = ('no payload' if payload is None or payload.mass == 0.0 else
                  f'payload {payload.mass:g} kg on {payload.link} at '
                  f'({", ".join(f"{value:g}" for value in payload.com)})')
-        before = float(np.max(self.max_abs_residual_before, initial=0.0))
-        after = float(np.max(self.max_abs_residual_after, initial=0.0))
+        before = float(np.max(self.max_abs_residual_before[self._reached], initial=0.0))
+        after = float(np.max(self.max_abs_residual_after[self._reached], initial=0.0))
         moves = '; '.join(change.describe() for change in self.changed) or 'nothing moved'
-        verdict = 're-tuned' if self.feasible else 'cannot re-tune'
-        text = (f'{verdict} for {where}: {moves}. Max |residual| {before:.3g} -> {after:.3g} N m '
-                f'(tolerance {self.tolerance:.3g}).')
+        limit = 'none' if self.tolerance is None else f'{self.tolerance:.3g} N m'
+        if self.feasible:
+            verdict = f're-tuned for {where}'
+        else:
+            verdict = (f'cannot re-tune for the payload '
+                       f'({"no improvement" if not self.improved else "over the tolerance"}): '
+                       f'{where}')
+        text = (f'{verdict}: {moves}. {self.figures()}. Max |residual| {before:.3g} -> '
+                f'{after:.3g} N m (tolerance {limit}).')
         if self.solve.free_directions:
             text += (f' Not unique: {self.solve.free_directions} free direction(s), the nearest '
                      f'solution was taken.')
@@ -142,16 +230,25 @@ class RetuneResult:
                 'link': payload.link, 'mass': payload.mass, 'com': list(payload.com)}
         return {
             'feasible': self.feasible,
+            'improved': self.improved,
             'payload_before': payload_dict(self.payload_before),
             'payload': payload_dict(self.payload),
             'changes': [change.as_dict() for change in self.changes],
             'joints': list(self.joint_names),
+            'reached': self._reached.tolist(),
             'max_abs_residual_before': self.max_abs_residual_before.tolist(),
             'max_abs_residual_after': self.max_abs_residual_after.tolist(),
+            'peak_gravity': self._gravity.tolist(),
+            'floor': (None if self.floor is None else self.floor.tolist()),
+            'carried_before': _fractions(self.carried_before),
+            'carried_after': _fractions(self.carried_after),
+            'carried_at_most': _fractions(self.carried_at_most),
             'tolerance': self.tolerance,
             'method': self.solve.method,
             'free_directions': self.solve.free_directions,
             'at_bound': list(self.solve.at_bound),
+            'bounds': {parameter.key: [float(low), float(high)] for parameter, (low, high)
+                       in zip(self.solve.parameters, self.solve.bounds)},
             'check': self.solve.check.describe(),
             'springs': [spring.to_dict() for spring in self.springs],
             'summary': self.summary(),
@@ -188,7 +285,9 @@ def retune(
     bounds: Mapping[str, tuple[float, float]] | None = None,
     tolerance: float | None = None,
     step_deg: float | None = None,
+    max_configurations: int | None = None,
     starts: int = DEFAULT_STARTS,
+    progress: Progress | None = None,
 ) -> RetuneResult:
     """Re-solve every spring's ``adjustable`` parameters for ``payload``, stiffness fixed.
 
@@ -201,39 +300,105 @@ def retune(
     workspace_deg
         Joint ranges (deg) when ``source`` is a model.
     bounds
-        Overrides of the default bounds (see ``parameters``), e.g. ``{'a': (0, 0.3)}``.
+        Overrides of the bounds as built (see ``parameters``), e.g. ``{'a': (0, 0.3)}`` or
+        ``{'s1.distal.point': (-0.3, 0.3)}``.
     tolerance
-        Largest acceptable ``abs(residual)`` over the workspace, N m (default: 1e-6 of the
-        largest gravity torque).
-    step_deg
-        Workspace check grid step (default: 5 deg if within 20000 configurations, else Sobol).
+        Largest acceptable ``abs(residual)`` at the reached joints, N m (None or 0: none; then
+        a re-tune succeeds when it lowers the residual).
+    step_deg, max_configurations
+        The workspace check (default: 5 deg if within 20000 configurations, else Sobol).
     starts
-        Random restarts after the first start fails.
+        Random restarts of the planar solver after the first start fails.
+    progress
+        Called with (done, total) configurations of the checks.
 
     Raises
     ------
     DesignError
-        No spring has adjustable parameters (``best`` None), or no attachment within the
-        bounds balances the payload (``best``: the best RetuneResult; springs unchanged).
+        No spring has adjustable parameters (``best`` None), or the re-tune failed (``best``:
+        the RetuneResult; springs unchanged).
     """
     original = DesignProblem.from_source(source, workspace_deg=workspace_deg)
     parameters = adjustable_parameters(original.springs)
     if not parameters:
         raise DesignError('no spring has adjustable parameters (set `adjustable` in the config)')
+    tolerance = None if tolerance is None or tolerance == 0 else float(tolerance)
     problem = original.with_payload(payload)
-    before = problem.check(step_deg=step_deg)
-    solved = solve_problem(problem, parameters, bounds=bounds, tolerance=tolerance,
-                           step_deg=step_deg, starts=starts, raise_on_failure=False)
-    changes = tuple(Change(parameter.spring, parameter.field, float(old), float(new))
-                    for parameter, old, new in zip(parameters, solved.initial, solved.values))
+    bound_array = resolve_bounds(problem.robot, problem.options, problem.springs, parameters,
+                                 bounds, as_built=True)
+    if exact_chain(problem.robot, problem.options, problem.springs) is None and \
+            fits_adjusters(problem.springs, parameters):
+        solved = _fitted(problem, parameters, bound_array, step_deg=step_deg,
+                         max_configurations=max_configurations, progress=progress)
+    else:
+        solved = solve_problem(problem, parameters, bounds=bound_array, step_deg=step_deg,
+                               starts=starts, raise_on_failure=False)
+    before = problem.check(step_deg=step_deg, max_configurations=max_configurations,
+                           progress=progress)
+    adjusted = {parameter.spring for parameter in parameters}
+    _, reached = spring_joint_mask(problem.robot, [spring for spring in problem.springs
+                                                   if spring.name in adjusted])
+    floor = residual_floor(problem.robot, problem.springs, problem.ranges(),
+                           a_points=FLOOR_A_POINTS, b_points=FLOOR_B_POINTS)
+    witnesses = floor.poses()
+    old = problem.model().evaluate_batch(witnesses)
+    new = problem.model(solved.springs).evaluate_batch(witnesses)
+    residual_before = np.maximum(before.max_abs_residual,
+                                 np.abs(old.residual_torque).max(axis=0, initial=0.0))
+    residual_after = np.maximum(solved.max_abs_residual,
+                                np.abs(new.residual_torque).max(axis=0, initial=0.0))
+    gravity = np.maximum(_peak_gravity(problem, step_deg, max_configurations),
+                         np.abs(old.gravity_torque).max(axis=0, initial=0.0))
+    worst_before = float(np.max(residual_before[reached], initial=0.0))
+    worst_after = float(np.max(residual_after[reached], initial=0.0))
+    improved = worst_after < worst_before * (1.0 - IMPROVEMENT)
+    if tolerance is not None:
+        feasible = worst_after <= tolerance
+    else:
+        feasible = improved or worst_after <= DEFAULT_RELATIVE_TOLERANCE * max(
+            1.0, float(gravity.max(initial=0.0)))
+    changes = tuple(Change(parameter.spring, parameter.field, float(old_value), float(value))
+                    for parameter, old_value, value in zip(parameters, solved.initial,
+                                                            solved.values))
     result = RetuneResult(
         springs_before=original.springs, springs=solved.springs,
         payload_before=original.payload, payload=problem.payload, changes=changes,
-        max_abs_residual_before=before.max_abs_residual,
-        max_abs_residual_after=solved.max_abs_residual, tolerance=solved.tolerance,
-        feasible=solved.feasible, joint_names=problem.robot.joint_names, solve=solved,
-        config=solved.config)
+        max_abs_residual_before=residual_before, max_abs_residual_after=residual_after,
+        tolerance=tolerance, feasible=feasible, joint_names=problem.robot.joint_names,
+        solve=solved, config=solved.config, peak_gravity=gravity,
+        floor=np.where(floor.spanned, floor.floor, residual_after), reached=reached,
+        improved=improved, check_before=before)
     if not result.feasible:
-        raise DesignError(infeasible_message(solved, 'cannot re-tune for the payload'),
-                          best=result)
+        raise DesignError(result.summary(), best=result)
     return result
+
+
+def _peak_gravity(problem: DesignProblem, step_deg: float | None,
+                  max_configurations: int | None) -> np.ndarray:
+    """Per joint, the peak ``abs(gravity_torque)`` over the check's sampler."""
+    sampler = problem.sampler(step_deg=step_deg, max_configurations=max_configurations)
+    peak = np.zeros(len(problem.robot.joint_names))
+    for _, block in sampler.chunks():
+        peak = np.maximum(peak, np.abs(problem.robot.gravity_torque_batch(block)).max(
+            axis=0, initial=0.0))
+    return peak
+
+
+def _fitted(problem: DesignProblem, parameters: Sequence[Any], bounds: np.ndarray, *,
+            step_deg: float | None, max_configurations: int | None,
+            progress: Progress | None) -> SolveResult:
+    """The adjusters of a 3-D arm fitted (``retune_fit``) and checked over the workspace."""
+    from spring_balance_ros.design.parameters import values_of
+
+    initial = values_of(problem.springs, parameters)
+    fit = fit_adjusters(problem, parameters, bounds)
+    springs = set_values(problem.springs, parameters, fit.values)
+    check = problem.check(springs, step_deg=step_deg, max_configurations=max_configurations,
+                          progress=progress)
+    return SolveResult(
+        springs=springs, parameters=tuple(parameters), initial=initial, values=fit.values,
+        bounds=bounds, method='adjusters', equation_residual=fit.rms_share,
+        free_directions=fit.free_directions, check=check,
+        tolerance=problem.default_tolerance(check), feasible=True,
+        joint_names=problem.robot.joint_names,
+        config=None if problem.config is None else problem.config.with_springs(springs))

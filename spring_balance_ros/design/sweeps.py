@@ -44,7 +44,7 @@ from spring_balance_ros.core.balance import BalanceModel, Evaluation
 from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.core.robot import Payload
-from spring_balance_ros.core.sampling import DEFAULT_MAX_CONFIGURATIONS
+from spring_balance_ros.core.sampling import DEFAULT_MAX_CONFIGURATIONS, WorkspaceSampler
 from spring_balance_ros.core.split import REFERENCE_LENGTH, split_ground_bodies
 from spring_balance_ros.design.optimise import (
     CandidateEvaluator, default_dependents, DEFAULT_INDEX_STEP_DEG, design_space, Objective,
@@ -301,6 +301,7 @@ def payload_sweep(
     index_step_deg: float = DEFAULT_INDEX_STEP_DEG,
     max_configurations: int = DEFAULT_MAX_CONFIGURATIONS,
     progress: Progress | None = None,
+    index_sampler: WorkspaceSampler | None = None,
 ) -> PayloadSweep:
     """Re-balance for each payload mass and evaluate the efficiency index.
 
@@ -313,8 +314,9 @@ def payload_sweep(
     if adjust not in PAYLOAD_ADJUST:
         raise ParameterError(f'adjust must be one of {", ".join(PAYLOAD_ADJUST)}, got {adjust!r}')
     problem = DesignProblem.from_source(source)
-    index_sampler = problem.sampler(step_deg=index_step_deg,
-                                    max_configurations=max_configurations)
+    if index_sampler is None:  # else the caller's (e.g. Sobol where the grid does not fit)
+        index_sampler = problem.sampler(step_deg=index_step_deg,
+                                        max_configurations=max_configurations)
     redesigned = default_dependents(problem.springs, spanned_joints(problem), ())
     masses = np.asarray(masses, dtype=float)
     centre = tuple(float(value) for value in com)

@@ -68,14 +68,15 @@ class RetuneOutcome:
     Attributes
     ----------
     success
-        True when ``model`` balances the payload within the tolerance.
+        True when ``model`` lowers the residual under the payload (and, with a tolerance,
+        leaves every joint the adjustable springs reach within it).
     message
-        The readable summary (changes, residual before and after) or the reason of a failure.
+        One line with the figures (per reached joint the residual before -> after and the
+        share of the peak gravity carried before, after and at most) or the reason of a failure.
     model
         The model with the re-tuned springs (None on failure: the springs stay as they are).
     result
-        The design result (also the best found when infeasible; None if the re-tune could not
-        start).
+        The design result (also the best found on failure; None if the re-tune could not start).
     """
 
     success: bool
@@ -85,7 +86,8 @@ class RetuneOutcome:
 
 
 def retune_springs(model: BalanceModel, payload: Payload | None,
-                   workspace_deg: Mapping[str, tuple[float, float]]) -> RetuneOutcome:
+                   workspace_deg: Mapping[str, tuple[float, float]], *,
+                   tolerance: float | None = None) -> RetuneOutcome:
     """Re-tune the adjustable parameters of ``model``'s springs for ``payload``.
 
     Thread-safe with respect to ``model``: the work is done on a new robot carrying ``payload``
@@ -100,14 +102,17 @@ def retune_springs(model: BalanceModel, payload: Payload | None,
     workspace_deg
         Joint ranges in degrees over which the balance is checked (the config's ``workspace``;
         URDF limits for the joints it does not name).
+    tolerance
+        N m (None or 0: none, then success is a lower residual); a re-tune that leaves a
+        reached joint above it fails and the springs stay.
     """
     try:
         loaded = model.with_payload(payload)
-        result = retune(loaded, payload, workspace_deg=workspace_deg)
+        result = retune(loaded, payload, workspace_deg=workspace_deg, tolerance=tolerance)
         return RetuneOutcome(True, result.summary(), loaded.with_springs(result.springs), result)
     except DesignError as err:
         best = err.best if isinstance(err.best, RetuneResult) else None
-        return RetuneOutcome(False, f'{err}. {SPRINGS_UNCHANGED}', None, best)
+        return RetuneOutcome(False, f'{err} {SPRINGS_UNCHANGED}', None, best)
     except SpringBalanceError as err:
         return RetuneOutcome(False, f'cannot re-tune: {err}. {SPRINGS_UNCHANGED}')
 

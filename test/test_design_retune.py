@@ -153,12 +153,20 @@ def test_retune_from_the_model_in_use(default_config):
     assert from_model.as_dict()['max_abs_residual_after'][0] < 1e-7
 
 
-def test_infeasible_payload_raises_with_the_best(default_config):
-    """A CoM off the end link's line needs a new beta, which is not adjustable."""
+def test_unbalanceable_payload_succeeds_when_lowered_and_fails_a_tolerance(default_config):
+    """A CoM off the end link's line needs a new beta, which is not adjustable.
+
+    Without a tolerance the re-tune succeeds as it lowers the residual; a tolerance it misses
+    raises with the best found.
+    """
     config = exact_default(default_config)
     payload = Payload('link4', 9.0, (0.15, 0.0, 0.08))
+    lowered = retune(config, payload, step_deg=30.0)
+    assert lowered.feasible and lowered.improved and lowered.tolerance is None
+    assert np.max(lowered.max_abs_residual_after) < np.max(lowered.max_abs_residual_before)
+    assert np.max(lowered.max_abs_residual_after) > 1e-3  # not balanced: beta is fixed
     with pytest.raises(DesignError, match='cannot re-tune') as caught:
-        retune(config, payload, step_deg=30.0)
+        retune(config, payload, step_deg=30.0, tolerance=1e-3)
     best = caught.value.best
     assert isinstance(best, RetuneResult) and not best.feasible
     assert np.max(best.max_abs_residual_after) > best.tolerance
@@ -170,7 +178,7 @@ def test_bounds_can_make_a_payload_infeasible(default_config):
     config = exact_default(default_config)
     with pytest.raises(DesignError) as caught:
         retune(config, updated_payload(config.payload, mass=36.0), bounds={'s14.a': (0, 0.15)},
-               step_deg=30.0)
+               step_deg=30.0, tolerance=1e-3)
     assert 's14.a' in caught.value.best.solve.at_bound
 
 

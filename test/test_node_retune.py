@@ -269,22 +269,8 @@ def test_a_killed_worker_fails_one_retune_and_the_next_one_starts_a_new_worker(
     assert_table2(rig.attachments.last.data, config, 6.0)
 
 
-def test_infeasible_retune_leaves_the_springs_unchanged(graph: LocalGraph,
-                                                        config: Any) -> None:
-    rig = RetuneRig(graph)
-    springs_before = rig.node.model.springs
-    rig.set_payload_mass(500.0)
-    response = rig.call_retune()
-    assert not response.success
-    assert 'cannot re-tune for the payload' in response.message
-    assert 'Springs unchanged.' in response.message
-    assert rig.node.model.springs == springs_before
-    loaded = config.build_model().with_payload(Payload('link4', 500.0, PAYLOAD_COM))
-    q = CONFIGURATIONS[0]
-    np.testing.assert_allclose(rig.residual_at(q), loaded.evaluate(q).residual_torque,
-                               atol=TOLERANCE)
-    assert rig.node.publish_diagnostics().value('last re-tune').startswith('failed: ')
-    check_next_retune_publishes_once(rig, config)
+# A re-tune that cannot lower the residual (springs unchanged, diagnostics, auto_retune): see
+# test_retune_real_robots_node.py (on the UR5; here every payload can be improved on).
 
 
 def check_next_retune_publishes_once(rig: RetuneRig, config: Any, mass: float = 6.0) -> None:
@@ -319,19 +305,6 @@ def test_auto_retune_follows_payload_changes(graph: LocalGraph, config: Any) -> 
         np.testing.assert_allclose(residual, retuned.evaluate(q).residual_torque,
                                    atol=TOLERANCE)
         assert np.max(np.abs(residual)) < BALANCED
-
-
-def test_failed_auto_retune_is_a_diagnostics_warning(graph: LocalGraph) -> None:
-    rig = RetuneRig(graph, {'auto_retune': True})
-    springs_before = rig.node.model.springs
-    rig.set_payload_mass(500.0)
-    assert rig.graph.spin_until(lambda: rig.node.last_retune is not None, timeout_s=60.0)
-    assert not rig.node.last_retune.success
-    assert rig.node.model.springs == springs_before
-    rig.residual_at(CONFIGURATIONS[0])
-    report = rig.node.publish_diagnostics()
-    assert report.level_name in ('WARN', 'ERROR')
-    assert 'auto_retune failed, springs unchanged' in report.message
 
 
 def test_without_auto_retune_a_payload_change_keeps_the_springs(

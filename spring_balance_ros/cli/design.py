@@ -134,6 +134,7 @@ def _mode(args: argparse.Namespace) -> str:
 def run(args: argparse.Namespace) -> dict[str, Any]:
     mode = _mode(args)
     check_common_options(args)
+    design_assist.adjustable_fields(args)  # --adjustable needs --add-springs: exit 2 now
     if not (math.isfinite(args.search_index_step) and args.search_index_step > 0):
         raise InputError(f'--search-index-step must be a positive finite number, got '
                          f'{args.search_index_step}')

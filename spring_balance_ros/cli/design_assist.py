@@ -24,6 +24,7 @@ explicit ``--tolerance`` that the validation misses exits 2.
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 import math
 from typing import Any
 
@@ -44,6 +45,7 @@ from spring_balance_ros.design.spring_fit import fits_fast
 from spring_balance_ros.design.sweeps import DEFAULT_SWEEP_POINTS, torque_sweep
 
 ASSIST_OBJECTIVES = {'rms_residual': 'rms', 'peak_residual': 'peak'}
+ADJUSTERS = ('distal.point', 'proximal.point')
 PLOT_NAMES = ('assist_torques.png', 'assist_carried.png')
 
 
@@ -53,6 +55,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument('--add-springs', metavar='LINK:LINK[,...]',
                        help='add ZFL springs between these links (proximal:distal; repeat a '
                             'pair for two springs) and fit their stiffness and points')
+    group.add_argument('--adjustable', metavar='FIELD[,FIELD]',
+                       help='with --add-springs: what a re-tune may move on the added springs, '
+                            f'written into -o ({", ".join(ADJUSTERS)}); a point moves within '
+                            'the box it was fitted in')
     group.add_argument('--starts', type=int, default=DEFAULT_STARTS, metavar='N',
                        help='seeded starts of the fit (default: %(default)s)')
     group.add_argument('--seed', type=int, default=0, metavar='S',
@@ -67,7 +73,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                                          'fits (default: %(default)s)')
 
 
+def adjustable_fields(args: argparse.Namespace) -> tuple[str, ...]:
+    """The ``--adjustable`` fields, checked (exit 2 before any work)."""
+    text = getattr(args, 'adjustable', None)
+    if text is None:
+        return ()
+    if not getattr(args, 'add_springs', None):
+        raise InputError('--adjustable needs --add-springs (it sets what a re-tune may move on '
+                         'the added springs)')
+    fields = tuple(dict.fromkeys(part.strip() for part in text.split(',') if part.strip()))
+    bad = [field for field in fields if field not in ADJUSTERS]
+    if bad or not fields:
+        raise InputError(f'--adjustable: expected FIELD[,FIELD] with FIELD one of '
+                         f'{", ".join(ADJUSTERS)}, got {text!r}')
+    return fields
+
+
 def check_arguments(args: argparse.Namespace) -> None:
+    adjustable_fields(args)
     for option, value in (('--starts', args.starts), ('--samples', args.samples),
                           ('--validation-samples', args.validation_samples)):
         if value < 1:
@@ -135,7 +158,15 @@ def run(args: argparse.Namespace, config: BalanceConfig, outputs: Outputs, *,
                           f'leaves peak |residual| {result.validation.peak_residual.max():.4g} '
                           f'N m', best=result)
     summary = result.as_dict()
-    output = write_config(result.config, outputs)
+    config_out = result.config
+    adjustable = adjustable_fields(args)
+    if adjustable and config_out is not None:
+        config_out = config_out.with_springs([
+            replace(spring, adjustable=adjustable) if spring.name in added else spring
+            for spring in config_out.springs])
+        summary['springs'] = [spring.to_dict() for spring in config_out.springs]
+    summary['adjustable'] = list(adjustable)
+    output = write_config(config_out, outputs)
     plots = []
     if args.plot:
         plots = _plots(args, problem.with_springs(result.springs), result, outputs)

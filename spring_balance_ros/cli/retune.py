@@ -21,7 +21,7 @@ torque carried before, after and at most (the floor). Without ``--tolerance`` th
 succeeds when it lowers the residual; no improvement (or, with ``--tolerance``, a reached joint
 over it) exits 2 with the figures on the line, and the config is not written.
 
-The check uses the workspace sampler with ``--max-configurations`` (default 20000 here: the
+The check uses the workspace sampler with ``--max-configurations`` (default 8000 here: the
 re-tune's own check); ``--plot`` sweeps the payload with the efficiency index on the
 ``--index-step`` grid, or Sobol points within ``--max-configurations`` when that grid does not
 fit. A negative coordinate needs ``=``: ``--payload-com=-0.05,0,0``.
@@ -44,9 +44,9 @@ from spring_balance_ros.cli.output_paths import Outputs
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.core.sampling import WorkspaceSampler
-from spring_balance_ros.design.problem import DesignProblem, MAX_CHECK_CONFIGURATIONS
-from spring_balance_ros.design.retune import retune, updated_payload
 from spring_balance_ros.design.optimise import DEFAULT_INDEX_STEP_DEG
+from spring_balance_ros.design.problem import DesignProblem
+from spring_balance_ros.design.retune import CHECK_CONFIGURATIONS, retune, updated_payload
 from spring_balance_ros.design.sweeps import link_mass, PAYLOAD_ADJUST, payload_sweep
 
 COMMAND = 'retune'
@@ -68,7 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              f'{DEFAULT_INDEX_STEP_DEG:g} deg when it fits '
                              '--max-configurations, else Sobol points)')
     add_common_options(parser)
-    parser.set_defaults(max_configurations=MAX_CHECK_CONFIGURATIONS)
+    parser.set_defaults(max_configurations=CHECK_CONFIGURATIONS)
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:

@@ -293,8 +293,11 @@ def bracket_reach(robot: Robot, spring: Spring) -> float:
 
 
 def bracket_bounds(robot: Robot, spring: Spring, field: str) -> tuple[float, float]:
-    """A point coordinate's bound as built: ``[-B, B]`` about the link origin (B of
-    ``bracket_reach``), widened to hold the current value; a rail's ``travel``."""
+    """A point coordinate's bound as built, or a rail's ``travel``.
+
+    ``[-B, B]`` about the link origin (B of ``bracket_reach``), widened to hold the current
+    value (a re-tune never moves a point further out than it is).
+    """
     side, _, axis = field.partition('.')
     if axis == 'rail':
         return rail_of(spring, side).travel

@@ -64,6 +64,7 @@ from spring_balance_ros.design.solve import DEFAULT_STARTS, solve_problem, Solve
 UNITS = {'a': 'm', 'b': 'm', 'alpha_deg': 'deg', 'beta_deg': 'deg', 'stiffness': 'N/m'}
 FLOOR_A_POINTS = 256  # the floor's sample (a true lower bound at any size; see design.floor)
 FLOOR_B_POINTS = 32
+CHECK_CONFIGURATIONS = 8000  # the default budget of a re-tune's workspace checks
 IMPROVEMENT = 1e-6  # relative: a lower peak residual by less than this is no improvement
 
 Progress = Callable[[int, int], None]
@@ -306,7 +307,8 @@ def retune(
         Largest acceptable ``abs(residual)`` at the reached joints, N m (None or 0: none; then
         a re-tune succeeds when it lowers the residual).
     step_deg, max_configurations
-        The workspace check (default: 5 deg if within 20000 configurations, else Sobol).
+        The workspace check (default: 5 deg if within ``CHECK_CONFIGURATIONS``, else as many
+        Sobol points).
     starts
         Random restarts of the planar solver after the first start fails.
     progress
@@ -323,13 +325,15 @@ def retune(
     if not parameters:
         raise DesignError('no spring has adjustable parameters (set `adjustable` in the config)')
     tolerance = None if tolerance is None or tolerance == 0 else float(tolerance)
+    if max_configurations is None and step_deg is None:
+        max_configurations = CHECK_CONFIGURATIONS
     problem = original.with_payload(payload)
     bound_array = resolve_bounds(problem.robot, problem.options, problem.springs, parameters,
                                  bounds, as_built=True)
     if exact_chain(problem.robot, problem.options, problem.springs) is None and \
             fits_adjusters(problem.springs, parameters):
-        solved = _fitted(problem, parameters, bound_array, step_deg=step_deg,
-                         max_configurations=max_configurations, progress=progress)
+        solved = fitted_solve(problem, parameters, bound_array, step_deg=step_deg,
+                              max_configurations=max_configurations, progress=progress)
     else:
         solved = solve_problem(problem, parameters, bounds=bound_array, step_deg=step_deg,
                                starts=starts, raise_on_failure=False)
@@ -339,7 +343,7 @@ def retune(
     _, reached = spring_joint_mask(problem.robot, [spring for spring in problem.springs
                                                    if spring.name in adjusted])
     floor = residual_floor(problem.robot, problem.springs, problem.ranges(),
-                           a_points=FLOOR_A_POINTS, b_points=FLOOR_B_POINTS)
+                           a_points=FLOOR_A_POINTS, b_points=FLOOR_B_POINTS, refine=False)
     witnesses = floor.poses()
     old = problem.model().evaluate_batch(witnesses)
     new = problem.model(solved.springs).evaluate_batch(witnesses)
@@ -357,9 +361,9 @@ def retune(
     else:
         feasible = improved or worst_after <= DEFAULT_RELATIVE_TOLERANCE * max(
             1.0, float(gravity.max(initial=0.0)))
-    changes = tuple(Change(parameter.spring, parameter.field, float(old_value), float(value))
-                    for parameter, old_value, value in zip(parameters, solved.initial,
-                                                            solved.values))
+    changes = tuple(Change(parameter.spring, parameter.field, float(start), float(value))
+                    for parameter, start, value in zip(parameters, solved.initial,
+                                                       solved.values))
     result = RetuneResult(
         springs_before=original.springs, springs=solved.springs,
         payload_before=original.payload, payload=problem.payload, changes=changes,
@@ -384,10 +388,14 @@ def _peak_gravity(problem: DesignProblem, step_deg: float | None,
     return peak
 
 
-def _fitted(problem: DesignProblem, parameters: Sequence[Any], bounds: np.ndarray, *,
-            step_deg: float | None, max_configurations: int | None,
-            progress: Progress | None) -> SolveResult:
-    """The adjusters of a 3-D arm fitted (``retune_fit``) and checked over the workspace."""
+def fitted_solve(problem: DesignProblem, parameters: Sequence[Any], bounds: np.ndarray, *,
+                 step_deg: float | None = None, max_configurations: int | None = None,
+                 progress: Progress | None = None) -> SolveResult:
+    """``parameters`` of a 3-D arm fitted (``retune_fit``) and checked over the workspace.
+
+    ``feasible`` is True (the fit is the best found; a re-tune judges it against the springs in
+    use).
+    """
     from spring_balance_ros.design.parameters import values_of
 
     initial = values_of(problem.springs, parameters)

@@ -43,8 +43,7 @@ from scipy.optimize import least_squares
 
 from spring_balance_ros.core.attachments import Spring
 from spring_balance_ros.core.springs import Linear, ZeroFreeLength
-from spring_balance_ros.design.parameters import (
-    AXES, Parameter, rail_of, values_of)
+from spring_balance_ros.design.parameters import AXES, Parameter, rail_of, values_of
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.spring_fit import FITTED_FIELDS, SpringFit
 
@@ -52,7 +51,7 @@ TRAINING_PER_ADJUSTER = 64
 MIN_TRAINING = 256
 MAX_TRAINING = 2048
 JOINT_SCALE_FLOOR = 0.05  # weights use at least this share of the largest peak gravity
-MAX_EVALUATIONS_PER_ADJUSTER = 10
+MAX_EVALUATIONS_PER_ADJUSTER = 30
 RANK_TOLERANCE = 1e-6
 
 
@@ -130,9 +129,9 @@ def fit_adjusters(problem: DesignProblem, parameters: Sequence[Parameter], bound
                   *, seed: int = 0) -> AdjusterFit:
     """Fit ``parameters`` of ``problem.springs`` (robot with the new payload) to its gravity."""
     parameters = tuple(parameters)
-    start = np.clip(values_of(problem.springs, parameters), bounds[:, 0], bounds[:, 1])
-    mapping = AdjusterMap.of(problem.springs, parameters, values_of(problem.springs,
-                                                                    parameters))
+    current = values_of(problem.springs, parameters)
+    start = np.clip(current, bounds[:, 0], bounds[:, 1])
+    mapping = AdjusterMap.of(problem.springs, parameters, current)
     sampler = problem.sampler(max_configurations=training_size(len(parameters)), seed=seed)
     positions = sampler.array()
     fit = SpringFit(problem.robot, problem.options, problem.springs, mapping.coordinates,
@@ -159,8 +158,8 @@ def fit_adjusters(problem: DesignProblem, parameters: Sequence[Parameter], bound
     scale = np.where(np.isfinite(width) & (width > 0), 0.5 * width,
                      np.maximum(np.abs(start), 0.1))
     low, high = bounds[:, 0], bounds[:, 1]
-    inside = np.minimum(np.maximum(start, low + 1e-12 * scale), np.maximum(high - 1e-12 * scale,
-                                                                          low))
+    inside = np.minimum(np.maximum(start, low + 1e-12 * scale),
+                        np.maximum(high - 1e-12 * scale, low))
     found = least_squares(rows, inside, jac=jacobian, bounds=(low, np.maximum(high, low + 1e-15)),
                           x_scale=scale, method='trf', xtol=1e-8, ftol=1e-8, gtol=1e-8,
                           max_nfev=MAX_EVALUATIONS_PER_ADJUSTER * (len(parameters) + 1))

@@ -50,9 +50,11 @@ from spring_balance_ros.design.optimise import (
     CandidateEvaluator, default_dependents, DEFAULT_INDEX_STEP_DEG, design_space, Objective,
     spanned_joints)
 from spring_balance_ros.design.parameters import (
-    has_stiffness, link_length, Parameter, ParameterError, PLANAR_FIELDS)
+    has_stiffness, link_length, Parameter, ParameterError, PLANAR_FIELDS, resolve_bounds)
+from spring_balance_ros.design.planar import exact_chain
 from spring_balance_ros.design.problem import DesignProblem
-from spring_balance_ros.design.retune import retune
+from spring_balance_ros.design.retune import fitted_solve, retune
+from spring_balance_ros.design.retune_fit import fits_adjusters
 from spring_balance_ros.design.solve import solve_problem, SolveResult
 
 DEFAULT_SWEEP_POINTS = 181
@@ -318,6 +320,8 @@ def payload_sweep(
         index_sampler = problem.sampler(step_deg=index_step_deg,
                                         max_configurations=max_configurations)
     redesigned = default_dependents(problem.springs, spanned_joints(problem), ())
+    fitted = (exact_chain(problem.robot, problem.options, problem.springs) is None
+              and fits_adjusters(problem.springs, redesigned))
     masses = np.asarray(masses, dtype=float)
     centre = tuple(float(value) for value in com)
     feasible = np.zeros(masses.size, dtype=bool)
@@ -334,6 +338,10 @@ def payload_sweep(
             except DesignError as err:
                 if err.best is None:  # nothing adjustable: no mass can be re-tuned
                     raise
+        elif fitted:  # a 3-D arm: the stiffnesses fitted (retune_fit), never exactly balanced
+            solved = fitted_solve(loaded, redesigned, resolve_bounds(
+                loaded.robot, loaded.options, loaded.springs, redesigned, bounds),
+                step_deg=step_deg)
         else:
             solved = solve_problem(loaded, redesigned, bounds=bounds, tolerance=tolerance,
                                    step_deg=step_deg, starts=2, raise_on_failure=False)

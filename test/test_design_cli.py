@@ -228,8 +228,8 @@ def test_retune_text_and_plots(cli, tmp_path):
     (('retune', DEFAULT, '--payload-mass', 'heavy'), '--payload-mass'),
     (('retune', DEFAULT, '--payload-mass', '9', '--payload-com', '1,2'), '3 values'),
     (('retune', DEFAULT, '--payload-mass', '9', '--payload-link', 'link9'), 'link9'),
-    (('retune', DEFAULT, '--payload-mass', '9', '--payload-com', '0.15,0,0.08', '--step', '45'),
-     'cannot re-tune'),
+    (('retune', DEFAULT, '--payload-mass', '9', '--payload-com', '0.15,0,0.08', '--step', '45',
+      '--tolerance', '0.01'), 'cannot re-tune'),  # lowered, but beta would have to move
 ])
 def test_bad_input_exits_2_with_one_line(cli, argv, message, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)

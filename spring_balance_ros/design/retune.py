@@ -41,7 +41,7 @@ is the ``RetuneResult`` found).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 from typing import Any, Callable, Mapping, Sequence
 
@@ -337,6 +337,9 @@ def retune(
     else:
         solved = solve_problem(problem, parameters, bounds=bound_array, step_deg=step_deg,
                                starts=starts, raise_on_failure=False)
+        solved = replace(solved, check=problem.check(  # the same sampler as the check before
+            solved.springs, step_deg=step_deg, max_configurations=max_configurations,
+            progress=progress))
     before = problem.check(step_deg=step_deg, max_configurations=max_configurations,
                            progress=progress)
     adjusted = {parameter.spring for parameter in parameters}

@@ -62,7 +62,8 @@ from spring_balance_ros.core.sampling import WorkspaceSampler
 from spring_balance_ros.core.springs import Linear, ZeroFreeLength
 from spring_balance_ros.design.floor import Floor, residual_floor
 from spring_balance_ros.design.parameters import (
-    AXES, MIN_STIFFNESS, Parameter, ParameterError, resolve_bounds, set_values, values_of)
+    AXES, bracket_reach, MIN_STIFFNESS, Parameter, ParameterError, resolve_bounds, set_values,
+    values_of)
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.spring_fit import fits_fast, SpringFit
 
@@ -73,7 +74,6 @@ DEFAULT_VALIDATION_SAMPLES = 8000
 DEFAULT_REGULARISATION = 1e-9
 VALIDATION_GAP = 0.03  # of the peak gravity torque: training and validation disagree
 JOINT_SCALE_FLOOR = 0.05  # weights use at least this share of the largest peak gravity
-MIN_POINT_BOX = 0.1  # m: the template's point box is at least +-this
 TEMPLATE_STIFFNESS = 1000.0  # N/m: placeholder before the linear solve
 FREE_DIRECTION_TOLERANCE = 1e-6
 P_NORMS = (8, 16, 32, 64)
@@ -118,17 +118,6 @@ class Template:
     point_radius: Mapping[str, float] = field(default_factory=dict)
 
 
-def _longest_link(problem: DesignProblem, path: Sequence[int]) -> float:
-    neutral = problem.robot.tree.forward(np.zeros((1, problem.robot.model.nv)))
-    lengths = [float(np.linalg.norm(neutral.origin[0, child] - neutral.origin[0, body]))
-               for body, child in zip(path[:-1], path[1:]) if body != 0]
-    children = [child for child in range(1, problem.robot.tree.body_count)
-                if problem.robot.tree.parents[child] == path[-1]]
-    lengths += [float(np.linalg.norm(neutral.origin[0, child] - neutral.origin[0, path[-1]]))
-                for child in children]
-    return max([MIN_POINT_BOX] + lengths)
-
-
 def _spring_names(taken: set[str], count: int, names: Sequence[str] | None) -> list[str]:
     """``names`` (checked: ``count`` of them, new and distinct), else ``s1``, ``s2``, ... free."""
     if names is not None:
@@ -156,7 +145,7 @@ def template_springs(problem: DesignProblem, text: str, *, seed: int = 0,
 
     The springs are named ``names`` (default ``s1``, ``s2``, ... not taken yet). Each point is
     at most ``R`` from its link origin: ``R = max_bracket`` if given, else the longest
-    joint-to-joint distance on the spring's path (at least ``MIN_POINT_BOX``), the arm's own
+    joint-to-joint distance on the spring's path (``parameters.bracket_reach``), the arm's own
     size. Each coordinate is bounded by ``+-R`` (``point_bounds``) and the distance by ``R``
     (``point_radius``, which ``fit_assist`` keeps to).
     """
@@ -181,7 +170,8 @@ def template_springs(problem: DesignProblem, text: str, *, seed: int = 0,
             path = spring_path(robot, placeholder)
         except Exception as err:  # noqa: BLE001 -- a bad link pair is bad input
             raise ParameterError(f'--add-springs {proximal_link}:{distal_link}: {err}') from err
-        radius = _longest_link(problem, path) if max_bracket is None else float(max_bracket)
+        radius = (bracket_reach(robot, placeholder) if max_bracket is None
+                  else float(max_bracket))
         box = radius
         rng = np.random.default_rng([seed, number])
         joint = path[1]

@@ -44,15 +44,17 @@ from spring_balance_ros.core.balance import BalanceModel, Evaluation
 from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.core.robot import Payload
-from spring_balance_ros.core.sampling import DEFAULT_MAX_CONFIGURATIONS
+from spring_balance_ros.core.sampling import DEFAULT_MAX_CONFIGURATIONS, WorkspaceSampler
 from spring_balance_ros.core.split import REFERENCE_LENGTH, split_ground_bodies
 from spring_balance_ros.design.optimise import (
     CandidateEvaluator, default_dependents, DEFAULT_INDEX_STEP_DEG, design_space, Objective,
     spanned_joints)
 from spring_balance_ros.design.parameters import (
-    has_stiffness, link_length, Parameter, ParameterError, PLANAR_FIELDS)
+    has_stiffness, link_length, Parameter, ParameterError, PLANAR_FIELDS, resolve_bounds)
+from spring_balance_ros.design.planar import exact_chain
 from spring_balance_ros.design.problem import DesignProblem
-from spring_balance_ros.design.retune import retune
+from spring_balance_ros.design.retune import fitted_solve, retune
+from spring_balance_ros.design.retune_fit import fits_adjusters
 from spring_balance_ros.design.solve import solve_problem, SolveResult
 
 DEFAULT_SWEEP_POINTS = 181
@@ -324,6 +326,7 @@ def payload_sweep(
     index_step_deg: float = DEFAULT_INDEX_STEP_DEG,
     max_configurations: int = DEFAULT_MAX_CONFIGURATIONS,
     progress: Progress | None = None,
+    index_sampler: WorkspaceSampler | None = None,
 ) -> PayloadSweep:
     """Re-balance for each payload mass and evaluate the efficiency index.
 
@@ -336,9 +339,12 @@ def payload_sweep(
     if adjust not in PAYLOAD_ADJUST:
         raise ParameterError(f'adjust must be one of {", ".join(PAYLOAD_ADJUST)}, got {adjust!r}')
     problem = DesignProblem.from_source(source)
-    index_sampler = problem.sampler(step_deg=index_step_deg,
-                                    max_configurations=max_configurations)
+    if index_sampler is None:  # else the caller's (e.g. Sobol where the grid does not fit)
+        index_sampler = problem.sampler(step_deg=index_step_deg,
+                                        max_configurations=max_configurations)
     redesigned = default_dependents(problem.springs, spanned_joints(problem), ())
+    fitted = (exact_chain(problem.robot, problem.options, problem.springs) is None
+              and fits_adjusters(problem.springs, redesigned))
     masses = np.asarray(masses, dtype=float)
     centre = tuple(float(value) for value in com)
     feasible = np.zeros(masses.size, dtype=bool)
@@ -355,6 +361,10 @@ def payload_sweep(
             except DesignError as err:
                 if err.best is None:  # nothing adjustable: no mass can be re-tuned
                     raise
+        elif fitted:  # a 3-D arm: the stiffnesses fitted (retune_fit), never exactly balanced
+            solved = fitted_solve(loaded, redesigned, resolve_bounds(
+                loaded.robot, loaded.options, loaded.springs, redesigned, bounds),
+                step_deg=step_deg)
         else:
             solved = solve_problem(loaded, redesigned, bounds=bounds, tolerance=tolerance,
                                    step_deg=step_deg, starts=2, raise_on_failure=False)

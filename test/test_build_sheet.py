@@ -32,7 +32,7 @@ import pytest
 import yaml
 
 from helpers import REPO
-from spring_balance_ros.core.attachments import Attachment, Spring
+from spring_balance_ros.core.attachments import Attachment, Rail, Spring
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.core.springs import Linear, ZeroFreeLength
 from spring_balance_ros.design.build_sheet import build_sheet
@@ -155,6 +155,24 @@ def test_rounding_keeps_a_point_within_its_bracket_radius():
     (rounded,) = rounded_springs([spring], radii={'s1.proximal': 0.25})
     assert math.hypot(*rounded.proximal.point) <= 0.25
     np.testing.assert_allclose(rounded.proximal.point, (0.1443, 0.1443, 0.1443), atol=1e-12)
+
+
+def test_a_point_on_a_rail_rounds_its_slider_setting_and_stays_on_the_rail():
+    """Set 0.0123456 m along a rail from p0: written 0.0123 m along it, exactly on the rail."""
+    along = np.array([2.0, -1.0, 0.5]) / np.linalg.norm([2.0, -1.0, 0.5])
+    start = np.array([0.3, -0.2, 0.05])
+    setting = 0.0123456
+    spring = Spring('s1', ZeroFreeLength(100.0), Attachment('a', point=(0.0, 0.0, 0.1)),
+                    Attachment('b', point=tuple(start + setting * along)),
+                    adjustable=(Rail('distal.point', tuple(along), (-0.1 - setting,
+                                                                    0.15 - setting)),))
+    (rounded,) = rounded_springs([spring])
+    (rail,) = rounded.adjustable
+    moved = np.array(rounded.distal.point) - start
+    np.testing.assert_allclose(moved, 0.0123 * along, atol=1e-12)  # on the rail, at 0.0123 m
+    np.testing.assert_allclose(rail.travel, (-0.1123, 0.1377), atol=1e-12)
+    assert rounded.proximal.point == (0.0, 0.0, 0.1)
+    assert rounded_springs([rounded]) == (rounded,)
 
 
 def test_rounded_springs_round_points_and_stiffness_and_repeat():

@@ -135,7 +135,9 @@ def test_ur5_retune_halves_the_shoulder_and_elbow_residual(cli, tmp_path):
     reference_after = Reference(out, 'wrist_3_link', 1.0, (0, 0, 0.05)).peak(joints, 150, 7)
     assert np.all(reference_after <= 0.5 * reference_before), (
         reference_before, reference_after)
-    assert np.all(reference_after <= after * (1 + 1e-6))  # the report's peak is not optimistic
+    # the report's peak of what -o wrote (rounded as a workshop sets it) is not optimistic
+    written = np.array(result['rounding']['max_abs_residual'])[index]
+    assert np.all(reference_after <= written * (1 + 1e-6))
     assert_within_bounds(UR5, out)
 
 

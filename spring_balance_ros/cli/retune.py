@@ -38,15 +38,18 @@ import numpy as np
 from spring_balance_ros.cli.common import (
     check_option, format_table, InputError, parse_numbers, springs_text)
 from spring_balance_ros.cli.design_common import (
-    add_common_options, check_common_options, check_workspace_fits, command_outputs,
-    figures_text, outputs_text, parse_bounds, plot_folder, torque_plot, write_config)
+    add_common_options, build_sheet_text, check_common_options, check_workspace_fits,
+    command_outputs, figures_text, outputs_text, parse_bounds, plot_folder, rounding_effect,
+    rounding_text, torque_plot, write_config)
 from spring_balance_ros.cli.output_paths import Outputs
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.core.sampling import WorkspaceSampler
+from spring_balance_ros.design.build_sheet import build_sheet, BUILD_SHEET_CONFIGURATIONS
 from spring_balance_ros.design.optimise import DEFAULT_INDEX_STEP_DEG
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.retune import CHECK_CONFIGURATIONS, retune, updated_payload
+from spring_balance_ros.design.rounding import rounded_springs
 from spring_balance_ros.design.sweeps import link_mass, PAYLOAD_ADJUST, payload_sweep
 
 COMMAND = 'retune'
@@ -124,7 +127,16 @@ def _retune(args: argparse.Namespace, config: Any, mass: float, com: list[float]
               'efficiency_index_stderr': check.efficiency_index_stderr,
               'workspace_grid': check.describe(), 'workspace': check.workspace}
     result['changed'] = [change.key for change in retuned.changed]
-    result['output'] = write_config(retuned.config, outputs)
+    bounds = {key: (low, high) for key, (low, high) in result['bounds'].items()}
+    result['output'] = write_config(retuned.config, outputs, bounds=bounds)
+    written = retuned.springs if args.exact else rounded_springs(retuned.springs, bounds)
+    result['build_sheet'] = build_sheet(
+        loaded, written, step_deg=args.step,
+        max_configurations=min(args.max_configurations, BUILD_SHEET_CONFIGURATIONS),
+        progress=ProgressBar('build sheet')).as_dict()
+    result['rounding'] = None if args.exact else rounding_effect(
+        loaded, retuned.springs, bounds=bounds, step_deg=args.step,
+        max_configurations=args.max_configurations)
     result['plots'] = []
     if args.plot:
         result['plots'] = [torque_plot(loaded, retuned.springs, args, outputs),
@@ -179,4 +191,5 @@ def format_text(result: dict[str, Any]) -> str:
         lines.append(f'on a bound: {", ".join(result["at_bound"])}')
     lines.extend(['', springs_text(result['springs']), '',
                   figures_text(result, 'max_abs_residual_after')])
+    lines += build_sheet_text(result.get('build_sheet')) + rounding_text(result.get('rounding'))
     return '\n'.join(lines + outputs_text(result))

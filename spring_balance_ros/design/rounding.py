@@ -29,6 +29,16 @@ stiffness of ZFL and linear springs to ``STIFFNESS_STEP`` (one that would round 
 spring that carries nothing, is kept: a stiffness is positive). Bounds are keyed as the design's
 parameters (``s1.proximal.x``, ``s1.stiffness``, ``s1.a``). Rounding a rounded value changes
 nothing.
+
+A point on a rail (``Rail``: ``p = p0 + t u``, the travel written as ``travel0 - t``) is set
+by its slider, so its slider setting is what is rounded: the travel's lower end goes to a
+multiple of the step, keeping 0 within the travel, and the point moves along the rail by the
+same amount,
+
+    delta = round(travel_low) - travel_low,   p' = p - delta u,   travel' = travel + delta,
+
+so the point stays exactly on its rail and within its travel (its coordinates are then not
+multiples of the step).
 """
 
 from __future__ import annotations
@@ -37,7 +47,7 @@ from dataclasses import replace
 import math
 from typing import Mapping, Sequence
 
-from spring_balance_ros.core.attachments import Attachment, Spring
+from spring_balance_ros.core.attachments import Attachment, Rail, Spring
 from spring_balance_ros.core.springs import Linear, ZeroFreeLength
 
 POINT_STEP_M = 1e-4
@@ -79,6 +89,28 @@ def _rounded_attachment(attachment: Attachment, key: str, distance: str,
                                                      bounds.get(distance)))
 
 
+def _rounded_rail(attachment: Attachment, rail: Rail) -> tuple[Attachment, Rail]:
+    """A rail's slider setting to ``POINT_STEP_M``, the point kept on the rail (module doc)."""
+    low, high = (float(value) for value in rail.travel)
+    rounded_low = round_within(low, POINT_STEP_M, (low - high, 0.0))
+    delta = rounded_low - low
+    point = tuple(float(value) - delta * float(unit)
+                  for value, unit in zip(attachment.point, rail.along))
+    return replace(attachment, point=point), rail.moved(-delta)
+
+
+def _rounded_side(spring: Spring, side: str, bounds: Bounds, radius: float | None
+                  ) -> tuple[Attachment, Rail | None]:
+    attachment = getattr(spring, side)
+    rail = next((item for item in spring.adjustable
+                 if isinstance(item, Rail) and item.side == side), None)
+    if rail is not None and attachment.point is not None:
+        return _rounded_rail(attachment, rail)
+    distance = f'{spring.name}.a' if side == 'proximal' else f'{spring.name}.b'
+    return _rounded_attachment(attachment, f'{spring.name}.{side}', distance, bounds,
+                               radius), None
+
+
 def rounded_springs(springs: Sequence[Spring], bounds: Bounds | None = None, *,
                     radii: Mapping[str, float] | None = None) -> tuple[Spring, ...]:
     """``springs`` with points, distances and stiffnesses rounded (module docstring).
@@ -100,12 +132,14 @@ def rounded_springs(springs: Sequence[Spring], bounds: Bounds | None = None, *,
         if isinstance(law, Linear):
             law = replace(law, free_length=max(0.0, round_within(
                 float(law.free_length), POINT_STEP_M, bounds.get(f'{name}.free_length'))))
-        result.append(replace(
-            spring, law=law,
-            proximal=_rounded_attachment(spring.proximal, f'{name}.proximal', f'{name}.a',
-                                         bounds, radii.get(f'{name}.proximal')),
-            distal=_rounded_attachment(spring.distal, f'{name}.distal', f'{name}.b', bounds,
-                                       radii.get(f'{name}.distal'))))
+        proximal, proximal_rail = _rounded_side(spring, 'proximal', bounds,
+                                                radii.get(f'{name}.proximal'))
+        distal, distal_rail = _rounded_side(spring, 'distal', bounds, radii.get(f'{name}.distal'))
+        moved = {rail.side: rail for rail in (proximal_rail, distal_rail) if rail is not None}
+        adjustable = tuple(moved.get(item.side, item) if isinstance(item, Rail) else item
+                           for item in spring.adjustable)
+        result.append(replace(spring, law=law, proximal=proximal, distal=distal,
+                              adjustable=adjustable))
     return tuple(result)
 
 

@@ -330,18 +330,68 @@ def retune(
     problem = original.with_payload(payload)
     bound_array = resolve_bounds(problem.robot, problem.options, problem.springs, parameters,
                                  bounds, as_built=True)
-    if exact_chain(problem.robot, problem.options, problem.springs) is None and \
-            fits_adjusters(problem.springs, parameters):
-        solved = fitted_solve(problem, parameters, bound_array, step_deg=step_deg,
-                              max_configurations=max_configurations, progress=progress)
-    else:
-        solved = solve_problem(problem, parameters, bounds=bound_array, step_deg=step_deg,
-                               starts=starts, raise_on_failure=False)
-        solved = replace(solved, check=problem.check(  # the same sampler as the check before
-            solved.springs, step_deg=step_deg, max_configurations=max_configurations,
-            progress=progress))
+    solved = _solve(problem, parameters, bound_array, step_deg=step_deg,
+                    max_configurations=max_configurations, starts=starts, progress=progress)
     before = problem.check(step_deg=step_deg, max_configurations=max_configurations,
                            progress=progress)
+    verdict = _judge(problem, parameters, solved, before, tolerance=tolerance,
+                     step_deg=step_deg, max_configurations=max_configurations)
+    changes = tuple(Change(parameter.spring, parameter.field, float(start), float(value))
+                    for parameter, start, value in zip(parameters, solved.initial,
+                                                       solved.values))
+    result = RetuneResult(
+        springs_before=original.springs, springs=solved.springs,
+        payload_before=original.payload, payload=problem.payload, changes=changes,
+        max_abs_residual_before=verdict.residual_before,
+        max_abs_residual_after=verdict.residual_after, tolerance=tolerance,
+        feasible=verdict.feasible, joint_names=problem.robot.joint_names, solve=solved,
+        config=solved.config, peak_gravity=verdict.gravity, floor=verdict.floor,
+        reached=verdict.reached, improved=verdict.improved, check_before=before)
+    if not result.feasible:
+        raise DesignError(result.summary(), best=result)
+    return result
+
+
+def _solve(problem: DesignProblem, parameters: Sequence[Any], bound_array: np.ndarray, *,
+           step_deg: float | None, max_configurations: int | None, starts: int,
+           progress: Any) -> SolveResult:
+    """The adjusters for the loaded ``problem``: the fast fit on 3-D arms, else ``solve``.
+
+    Either way the re-tuned springs are checked on the same sampler as the springs before.
+    """
+    if exact_chain(problem.robot, problem.options, problem.springs) is None and \
+            fits_adjusters(problem.springs, parameters):
+        return fitted_solve(problem, parameters, bound_array, step_deg=step_deg,
+                            max_configurations=max_configurations, progress=progress)
+    solved = solve_problem(problem, parameters, bounds=bound_array, step_deg=step_deg,
+                           starts=starts, raise_on_failure=False)
+    return replace(solved, check=problem.check(
+        solved.springs, step_deg=step_deg, max_configurations=max_configurations,
+        progress=progress))
+
+
+@dataclass(frozen=True, eq=False)
+class _Verdict:
+    """Residual before and after at every joint, what is reachable, and whether it succeeded."""
+
+    residual_before: np.ndarray
+    residual_after: np.ndarray
+    gravity: np.ndarray
+    floor: np.ndarray
+    reached: np.ndarray
+    improved: bool
+    feasible: bool
+
+
+def _judge(problem: DesignProblem, parameters: Sequence[Any], solved: SolveResult,
+           before: Any, *, tolerance: float | None, step_deg: float | None,
+           max_configurations: int | None) -> _Verdict:
+    """Peaks over the check sample plus the floor's witness poses; success at reached joints.
+
+    A joint is reached when an adjustable spring's path crosses it. Without a tolerance the
+    re-tune succeeds when the largest reached residual comes down by more than
+    ``IMPROVEMENT`` (or is already negligible); with one, when it is within the tolerance.
+    """
     adjusted = {parameter.spring for parameter in parameters}
     _, reached = spring_joint_mask(problem.robot, [spring for spring in problem.springs
                                                    if spring.name in adjusted])
@@ -364,20 +414,9 @@ def retune(
     else:
         feasible = improved or worst_after <= DEFAULT_RELATIVE_TOLERANCE * max(
             1.0, float(gravity.max(initial=0.0)))
-    changes = tuple(Change(parameter.spring, parameter.field, float(start), float(value))
-                    for parameter, start, value in zip(parameters, solved.initial,
-                                                       solved.values))
-    result = RetuneResult(
-        springs_before=original.springs, springs=solved.springs,
-        payload_before=original.payload, payload=problem.payload, changes=changes,
-        max_abs_residual_before=residual_before, max_abs_residual_after=residual_after,
-        tolerance=tolerance, feasible=feasible, joint_names=problem.robot.joint_names,
-        solve=solved, config=solved.config, peak_gravity=gravity,
-        floor=np.where(floor.spanned, floor.floor, residual_after), reached=reached,
-        improved=improved, check_before=before)
-    if not result.feasible:
-        raise DesignError(result.summary(), best=result)
-    return result
+    return _Verdict(residual_before=residual_before, residual_after=residual_after,
+                    gravity=gravity, floor=np.where(floor.spanned, floor.floor, residual_after),
+                    reached=reached, improved=improved, feasible=feasible)
 
 
 def _peak_gravity(problem: DesignProblem, step_deg: float | None,

@@ -38,7 +38,7 @@ from spring_balance_ros.interface.cdr.layout import MAX_TRAILING
 from spring_balance_ros.interface.cdr.messages import (
     CdrError, Float64Batch, JointStateBatch, JointStateGroup, JointStateLayout, MalformedMessage,
     NS_PER_S)
-from spring_balance_ros.interface.cdr.parse import Malformed, parse, structural_offsets
+from spring_balance_ros.interface.cdr.parse import Malformed, parse, Parsed, structural_offsets
 
 __all__ = ['decode_float64', 'decode_joint_states', 'decode_string']
 
@@ -159,22 +159,38 @@ def decode_joint_states(raw: Sequence[bytes | memoryview]) -> JointStateBatch:
     """
     n = len(raw)
     lengths = _lengths(raw)
-    stamp_sec = np.zeros(n, dtype=np.int32)
-    stamp_nanosec = np.zeros(n, dtype=np.uint32)
-    pieces: dict[JointStateLayout, list[_Piece]] = {}
-    malformed: list[MalformedMessage] = []
+    decoded = _Decoded(n)
+    order = np.argsort(lengths, kind='stable')
+    sorted_lengths = lengths[order]
+    cuts = (np.flatnonzero(sorted_lengths[1:] != sorted_lengths[:-1]) + 1).tolist()
+    for start, stop in zip([0, *cuts], [*cuts, n], strict=True):
+        if start != stop:
+            decoded.add_length_class(raw, order[start:stop], int(sorted_lengths[start]))
+    return decoded.batch()
 
-    def add_single(k: int) -> None:
+
+class _Decoded:
+    """What ``decode_joint_states`` has decoded so far: stamps, pieces by layout, malformed."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.stamp_sec = np.zeros(n, dtype=np.int32)
+        self.stamp_nanosec = np.zeros(n, dtype=np.uint32)
+        self.pieces: dict[JointStateLayout, list[_Piece]] = {}
+        self.malformed: list[MalformedMessage] = []
+
+    def add_single(self, raw: Sequence[bytes | memoryview], k: int) -> None:
+        """Message ``k`` parsed on its own (the fallback past the comparison budget)."""
         data = raw[k]
         if not isinstance(data, bytes):
             data = bytes(data)
         try:
             parsed = parse(data)
         except Malformed as exc:
-            malformed.append(MalformedMessage(k, exc.reason, exc.detail))
+            self.malformed.append(MalformedMessage(k, exc.reason, exc.detail))
             return
-        stamp_sec[k] = parsed.stamp_sec
-        stamp_nanosec[k] = parsed.stamp_nanosec
+        self.stamp_sec[k] = parsed.stamp_sec
+        self.stamp_nanosec[k] = parsed.stamp_nanosec
         layout = parsed.layout
         dtype = np.dtype('<f8' if parsed.little else '>f8')
         arrays = [
@@ -187,20 +203,15 @@ def decode_joint_states(raw: Sequence[bytes | memoryview]) -> JointStateBatch:
                 strict=True,
             )
         ]
-        pieces.setdefault(layout, []).append(
+        self.pieces.setdefault(layout, []).append(
             _Piece(np.array([k], dtype=np.int64), arrays[0], arrays[1], arrays[2])
         )
 
-    order = np.argsort(lengths, kind='stable')
-    sorted_lengths = lengths[order]
-    cuts = (np.flatnonzero(sorted_lengths[1:] != sorted_lengths[:-1]) + 1).tolist()
-    for start, stop in zip([0, *cuts], [*cuts, n], strict=True):
-        if start == stop:
-            continue
-        index = order[start:stop]
-        size = int(sorted_lengths[start])
-        m = stop - start
-        buffer = _join(raw, None if m == n else index)
+    def add_length_class(self, raw: Sequence[bytes | memoryview], index: np.ndarray,
+                         size: int) -> None:
+        """The messages ``index``, all ``size`` bytes long: one parse per structure found."""
+        m = index.shape[0]
+        buffer = _join(raw, None if m == self.n else index)
         matrix = np.frombuffer(buffer, dtype=np.uint8).reshape(m, size)
         remaining = np.arange(m)
         budget = _COMPARE_BUDGET_PER_MESSAGE * m
@@ -209,12 +220,13 @@ def decode_joint_states(raw: Sequence[bytes | memoryview]) -> JointStateBatch:
             budget -= remaining.size
             if budget < 0:
                 for k in index[remaining].tolist():
-                    add_single(k)
-                break
+                    self.add_single(raw, k)
+                return
             try:
                 parsed = parse(buffer[first * size:(first + 1) * size])
             except Malformed as exc:
-                malformed.append(MalformedMessage(int(index[first]), exc.reason, exc.detail))
+                self.malformed.append(MalformedMessage(int(index[first]), exc.reason,
+                                                       exc.detail))
                 remaining = remaining[1:]
                 continue
             structure = structural_offsets(parsed)
@@ -222,63 +234,70 @@ def decode_joint_states(raw: Sequence[bytes | memoryview]) -> JointStateBatch:
             match = _same_structure(candidates, matrix[first], structure)
             hit = remaining[match]
             remaining = remaining[~match]
-            rows = matrix if hit.size == m else matrix[hit]
-            byte_order = '<' if parsed.little else '>'
-            targets = index[hit]
-            stamp_sec[targets] = rows[:, 4:8].view(byte_order + 'i4')[:, 0]
-            stamp_nanosec[targets] = rows[:, 8:12].view(byte_order + 'u4')[:, 0]
-            layout = parsed.layout
-            arrays = [
-                _float_columns(rows, offset, count, byte_order)
-                for count, offset in zip(
-                    (layout.n_position, layout.n_velocity, layout.n_effort),
-                    parsed.offsets,
-                    strict=True,
-                )
-            ]
-            pieces.setdefault(layout, []).append(
-                _Piece(targets.astype(np.int64), arrays[0], arrays[1], arrays[2])
-            )
+            self._add_rows(parsed, matrix if hit.size == m else matrix[hit], index[hit])
 
-    layout_of = np.full(n, -1, dtype=np.int32)
-    row_of = np.full(n, -1, dtype=np.int64)
-    groups: list[JointStateGroup] = []
-    ordered = sorted(pieces.items(), key=lambda item: min(int(p.index[0]) for p in item[1]))
-    for gid, (layout, parts) in enumerate(ordered):
-        if len(parts) == 1:
-            part = parts[0]
-            index, position, velocity, effort = (
-                part.index, part.position, part.velocity, part.effort
+    def _add_rows(self, parsed: Parsed, rows: np.ndarray, targets: np.ndarray) -> None:
+        """Rows of one structure (that of ``parsed``): stamps and arrays read column-wise."""
+        byte_order = '<' if parsed.little else '>'
+        self.stamp_sec[targets] = rows[:, 4:8].view(byte_order + 'i4')[:, 0]
+        self.stamp_nanosec[targets] = rows[:, 8:12].view(byte_order + 'u4')[:, 0]
+        layout = parsed.layout
+        arrays = [
+            _float_columns(rows, offset, count, byte_order)
+            for count, offset in zip(
+                (layout.n_position, layout.n_velocity, layout.n_effort),
+                parsed.offsets,
+                strict=True,
             )
-        else:
-            index = np.concatenate([p.index for p in parts])
-            permutation = np.argsort(index, kind='stable')
-            index = index[permutation]
-            position = np.concatenate([p.position for p in parts])[permutation]
-            velocity = np.concatenate([p.velocity for p in parts])[permutation]
-            effort = np.concatenate([p.effort for p in parts])[permutation]
-        layout_of[index] = gid
-        row_of[index] = np.arange(index.shape[0])
-        groups.append(
-            JointStateGroup(
-                layout=layout,
-                index=_readonly(index),
-                position=_readonly(position),
-                velocity=_readonly(velocity),
-                effort=_readonly(effort),
-            )
+        ]
+        self.pieces.setdefault(layout, []).append(
+            _Piece(targets.astype(np.int64), arrays[0], arrays[1], arrays[2])
         )
-    malformed.sort(key=lambda item: item.index)
-    stamp_ns = stamp_sec.astype(np.int64) * NS_PER_S + stamp_nanosec.astype(np.int64)
-    return JointStateBatch(
-        stamp_sec=_readonly(stamp_sec),
-        stamp_nanosec=_readonly(stamp_nanosec),
-        stamp_ns=_readonly(stamp_ns),
-        layout=_readonly(layout_of),
-        row=_readonly(row_of),
-        groups=tuple(groups),
-        malformed=tuple(malformed),
-    )
+
+    def batch(self) -> JointStateBatch:
+        """The pieces joined into one group per layout, in the order of first appearance."""
+        n = self.n
+        layout_of = np.full(n, -1, dtype=np.int32)
+        row_of = np.full(n, -1, dtype=np.int64)
+        groups: list[JointStateGroup] = []
+        ordered = sorted(self.pieces.items(),
+                         key=lambda item: min(int(p.index[0]) for p in item[1]))
+        for gid, (layout, parts) in enumerate(ordered):
+            if len(parts) == 1:
+                part = parts[0]
+                index, position, velocity, effort = (
+                    part.index, part.position, part.velocity, part.effort
+                )
+            else:
+                index = np.concatenate([p.index for p in parts])
+                permutation = np.argsort(index, kind='stable')
+                index = index[permutation]
+                position = np.concatenate([p.position for p in parts])[permutation]
+                velocity = np.concatenate([p.velocity for p in parts])[permutation]
+                effort = np.concatenate([p.effort for p in parts])[permutation]
+            layout_of[index] = gid
+            row_of[index] = np.arange(index.shape[0])
+            groups.append(
+                JointStateGroup(
+                    layout=layout,
+                    index=_readonly(index),
+                    position=_readonly(position),
+                    velocity=_readonly(velocity),
+                    effort=_readonly(effort),
+                )
+            )
+        self.malformed.sort(key=lambda item: item.index)
+        stamp_ns = (self.stamp_sec.astype(np.int64) * NS_PER_S
+                    + self.stamp_nanosec.astype(np.int64))
+        return JointStateBatch(
+            stamp_sec=_readonly(self.stamp_sec),
+            stamp_nanosec=_readonly(self.stamp_nanosec),
+            stamp_ns=_readonly(stamp_ns),
+            layout=_readonly(layout_of),
+            row=_readonly(row_of),
+            groups=tuple(groups),
+            malformed=tuple(self.malformed),
+        )
 
 
 def decode_float64(raw: Sequence[bytes | memoryview]) -> Float64Batch:

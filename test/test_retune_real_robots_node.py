@@ -35,8 +35,8 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from helpers import REPO
-from node_helpers import start_node
-from spring_balance_ros.node.graph import joint_state_message, LocalGraph
+from node_helpers import joint_state_message, start_node
+from spring_balance_ros.node.graph import LocalGraph
 
 JOINTS = ['shoulder_pan_joint', 'shoulder_lift_joint', 'elbow_joint', 'wrist_1_joint',
           'wrist_2_joint', 'wrist_3_joint']

@@ -33,7 +33,7 @@ import math
 import os
 import sys
 import time
-from typing import Any, TextIO
+from typing import Any, Sequence, TextIO
 
 from spring_balance_ros.cli.common import InputError
 from spring_balance_ros.core.validation import strict_number
@@ -149,7 +149,6 @@ def _table_lines(elapsed: float, duration: float, sent: int, echoes: dict[str, A
 
 def run(args: argparse.Namespace) -> dict[str, Any]:
     from diagnostic_msgs.msg import DiagnosticArray
-    import numpy as np
     from rclpy.logging import get_logger, LoggingSeverity
     from rclpy.parameter import Parameter
     from sensor_msgs.msg import JointState
@@ -193,47 +192,64 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         graph.spin_until(lambda: publisher.get_subscription_count() > 0,
                          timeout_s=STARTUP_TIMEOUT_S)
 
-        message = JointState()
-        message.name = list(model.joint_names)
-        low, span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
-        cycles = np.arange(1, len(model.joint_names) + 1, dtype=float)
-        duration = float(args.duration)
-        period = 1.0 / float(args.rate)
-        sent = 0
-        began = time.monotonic()
-        next_publish = began
-        next_refresh = began
-        clock = graph.helper.get_clock()
-        while True:
-            now = time.monotonic()
-            elapsed = now - began
-            if elapsed >= duration:
-                break
-            if now >= next_publish:
-                phase = 2.0 * math.pi * cycles * (elapsed / duration)
-                positions = low + span * 0.5 * (1.0 - np.cos(phase))
-                message.header.stamp = clock.now().to_msg()
-                message.position = array('d', positions.tobytes())
-                publisher.publish(message)
-                echoes['_positions'] = positions.tolist()
-                sent += 1
-                next_publish += period
-                if next_publish < now:  # fell behind: do not burst to catch up
-                    next_publish = now + period
-            if now >= next_refresh:
-                live.show(_table_lines(elapsed, duration, sent, echoes, model.joint_names,
-                                       diagnostics), now)
-                next_refresh = now + REFRESH_PERIOD_S
-            graph.spin_once(timeout_s=max(0.0, min(next_publish, next_refresh)
-                                          - time.monotonic()))
+        sent = _sweep(graph, publisher, model.joint_names, ranges, args, live, echoes,
+                      diagnostics)
         graph.spin_for(DRAIN_S)
         report = node.publish_diagnostics()
         graph.spin_until(lambda: diagnostics.last is not None and diagnostics.last.status[0]
                          .message == report.message, timeout_s=1.0)
+        duration = float(args.duration)
         live.show(_table_lines(duration, duration, sent, echoes, model.joint_names,
                                diagnostics), math.inf)
         return _summary(config_file, args, sent, echoes, model.joint_names, report,
                         attachments.last, node, worst=_worst_status(diagnostics.messages))
+
+
+def _sweep(graph: Any, publisher: Any, joint_names: Sequence[str], ranges: Any,
+           args: argparse.Namespace, live: _LiveTable, echoes: dict[str, Any],
+           diagnostics: Any) -> int:
+    """Publish the sweep at ``--rate`` for ``--duration`` with the live table; return the count.
+
+    Joint i makes i + 1 cycles of ``low + span (1 - cos(phase)) / 2`` over the run; a publisher
+    that falls behind does not burst to catch up.
+    """
+    from sensor_msgs.msg import JointState
+    import numpy as np
+
+    message = JointState()
+    message.name = list(joint_names)
+    low, span = ranges[:, 0], ranges[:, 1] - ranges[:, 0]
+    cycles = np.arange(1, len(joint_names) + 1, dtype=float)
+    duration = float(args.duration)
+    period = 1.0 / float(args.rate)
+    sent = 0
+    began = time.monotonic()
+    next_publish = began
+    next_refresh = began
+    clock = graph.helper.get_clock()
+    while True:
+        now = time.monotonic()
+        elapsed = now - began
+        if elapsed >= duration:
+            break
+        if now >= next_publish:
+            phase = 2.0 * math.pi * cycles * (elapsed / duration)
+            positions = low + span * 0.5 * (1.0 - np.cos(phase))
+            message.header.stamp = clock.now().to_msg()
+            message.position = array('d', positions.tobytes())
+            publisher.publish(message)
+            echoes['_positions'] = positions.tolist()
+            sent += 1
+            next_publish += period
+            if next_publish < now:  # fell behind: do not burst to catch up
+                next_publish = now + period
+        if now >= next_refresh:
+            live.show(_table_lines(elapsed, duration, sent, echoes, joint_names,
+                                   diagnostics), now)
+            next_refresh = now + REFRESH_PERIOD_S
+        graph.spin_once(timeout_s=max(0.0, min(next_publish, next_refresh)
+                                      - time.monotonic()))
+    return sent
 
 
 def _worst_status(messages: list[Any]) -> dict[str, Any] | None:

@@ -413,28 +413,53 @@ def parse_config(raw: Any, *, source: str = '<config>', base_dir: Path | None = 
     """Validate a config mapping (as read from YAML); ``base_dir`` resolves ``robot.urdf``."""
     top = _Fields(source, '', raw, TOP_LEVEL_KEYS)
     robot_fields = _Fields(source, 'robot', raw.get('robot') or {}, ROBOT_KEYS)
-    urdf_path = None
-    urdf_reference = None
-    if robot_fields.has('urdf'):
-        urdf = robot_fields.string('urdf')
-        if is_package_uri(urdf):
-            urdf_reference = urdf
-            try:
-                urdf_path = resolve_package_uri(urdf)
-            except FileNotFoundError as err:
-                raise robot_fields.error('urdf', f'{urdf}: {err}') from err
-        else:
-            urdf_path = Path(urdf)
-        if not urdf_path.is_absolute():
-            urdf_path = (base_dir or Path.cwd()) / urdf_path
-        if not urdf_path.is_file():
-            raise robot_fields.error('urdf', f'file not found: {urdf_path}')
+    urdf_path, urdf_reference = _urdf_path(robot_fields, base_dir)
     base_link = robot_fields.string('base_link') if robot_fields.has('base_link') else None
     gravity = (robot_fields.vector('gravity', kind='acceleration') if robot_fields.has('gravity')
                else DEFAULT_GRAVITY)
     if math.hypot(*gravity) < MIN_GRAVITY:
         raise robot_fields.error('gravity', f'must not be zero (its length is below '
                                             f'{MIN_GRAVITY:g} m/s^2)')
+    hold_fields = _name_map(source, 'robot.hold', robot_fields.mapping.get('hold'))
+    hold = {str(name): hold_fields.number(name, kind='position')
+            for name in hold_fields.mapping}
+    return BalanceConfig(
+        source=source,
+        urdf_path=urdf_path.resolve() if urdf_path is not None else None,
+        base_link=base_link,
+        gravity=gravity,  # type: ignore[arg-type]
+        options=_balance_options(source, robot_fields),
+        payload=_payload(source, raw.get('payload')),
+        workspace_deg=_workspace(source, raw.get('workspace')),
+        springs=_springs(source, top, raw.get('springs')),
+        hold=hold,
+        urdf_reference=urdf_reference,
+    )
+
+
+def _urdf_path(robot_fields: _Fields, base_dir: Path | None) -> tuple[Path | None, str | None]:
+    """``robot.urdf`` as a file that exists, and the ``package://`` reference it came from."""
+    if not robot_fields.has('urdf'):
+        return None, None
+    urdf = robot_fields.string('urdf')
+    urdf_reference = None
+    if is_package_uri(urdf):
+        urdf_reference = urdf
+        try:
+            urdf_path = resolve_package_uri(urdf)
+        except FileNotFoundError as err:
+            raise robot_fields.error('urdf', f'{urdf}: {err}') from err
+    else:
+        urdf_path = Path(urdf)
+    if not urdf_path.is_absolute():
+        urdf_path = (base_dir or Path.cwd()) / urdf_path
+    if not urdf_path.is_file():
+        raise robot_fields.error('urdf', f'file not found: {urdf_path}')
+    return urdf_path, urdf_reference
+
+
+def _balance_options(source: str, robot_fields: _Fields) -> BalanceOptions:
+    """``robot.link_lengths``, ``distal_joints``, ``tips`` and ``split_ground``."""
     robot_raw = robot_fields.mapping
     lengths = _name_map(source, 'robot.link_lengths', robot_raw.get('link_lengths'))
     link_lengths = {str(name): lengths.number(name, kind='positive_length')
@@ -443,58 +468,54 @@ def parse_config(raw: Any, *, source: str = '<config>', base_dir: Path | None = 
     distal_joints = {str(name): distal.string(name) for name in distal.mapping}
     tips_fields = _name_map(source, 'robot.tips', robot_raw.get('tips'))
     tips = {str(name): tips_fields.vector(name, kind='length') for name in tips_fields.mapping}
-    hold_fields = _name_map(source, 'robot.hold', robot_raw.get('hold'))
-    hold = {str(name): hold_fields.number(name, kind='position')
-            for name in hold_fields.mapping}
     split_ground = (robot_fields.string('split_ground') if robot_fields.has('split_ground')
                     else 'auto')
     if split_ground not in SPLIT_GROUND_RULES:
         raise robot_fields.error(
             'split_ground', f'must be one of {", ".join(SPLIT_GROUND_RULES)}, '
                             f'got {split_ground!r}')
+    return BalanceOptions(link_lengths=link_lengths, distal_joints=distal_joints, tips=tips,
+                          split_ground=split_ground)
 
+
+def _workspace(source: str, raw: Any) -> dict[str, tuple[float, float]]:
+    """``workspace``: ``[low, high]`` degrees per joint (``low == high`` pins the joint)."""
     workspace: dict[str, tuple[float, float]] = {}
-    ranges = _name_map(source, 'workspace', raw.get('workspace'))
+    ranges = _name_map(source, 'workspace', raw)
     for name in ranges.mapping:
         low, high = ranges.vector(name, length=2, kind='workspace')
         if not low <= high:  # low == high pins the joint at that value
             raise ranges.error(
                 str(name), f'must be [low, high] with low <= high, got {[low, high]}')
         workspace[str(name)] = (low, high)
+    return workspace
 
-    payload = None
-    if raw.get('payload') is not None:
-        payload_fields = _Fields(source, 'payload', raw['payload'], PAYLOAD_KEYS)
-        payload = Payload(
-            link=payload_fields.string('link'),
-            mass=payload_fields.number('mass', default=0.0, kind='mass'),
-            com=(payload_fields.vector('com', kind='length') if payload_fields.has('com')
-                 else (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
-        )
 
-    springs_raw = raw.get('springs')
-    if springs_raw is None:
+def _payload(source: str, raw: Any) -> Payload | None:
+    """``payload``: link, mass (default 0) and CoM in the link frame (default the origin)."""
+    if raw is None:
+        return None
+    payload_fields = _Fields(source, 'payload', raw, PAYLOAD_KEYS)
+    return Payload(
+        link=payload_fields.string('link'),
+        mass=payload_fields.number('mass', default=0.0, kind='mass'),
+        com=(payload_fields.vector('com', kind='length') if payload_fields.has('com')
+             else (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
+    )
+
+
+def _springs(source: str, top: _Fields, raw: Any) -> tuple[Spring, ...]:
+    """``springs``: a list (``[]`` for none) of uniquely named springs."""
+    if raw is None:
         raise top.error('springs', 'missing (a list of springs; [] for none)')
-    if not isinstance(springs_raw, list):
-        raise top.error('springs', f'must be a list, got {type(springs_raw).__name__}')
-    springs = tuple(_parse_spring(source, index, item) for index, item in enumerate(springs_raw))
+    if not isinstance(raw, list):
+        raise top.error('springs', f'must be a list, got {type(raw).__name__}')
+    springs = tuple(_parse_spring(source, index, item) for index, item in enumerate(raw))
     names = [spring.name for spring in springs]
     for index, name in enumerate(names):
         if names.index(name) != index:
             raise ConfigError(f'{source}: springs[{index}] ({name}): name: duplicate spring name')
-    return BalanceConfig(
-        source=source,
-        urdf_path=urdf_path.resolve() if urdf_path is not None else None,
-        base_link=base_link,
-        gravity=gravity,  # type: ignore[arg-type]
-        options=BalanceOptions(link_lengths=link_lengths, distal_joints=distal_joints,
-                               tips=tips, split_ground=split_ground),
-        payload=payload,
-        workspace_deg=workspace,
-        springs=springs,
-        hold=hold,
-        urdf_reference=urdf_reference,
-    )
+    return springs
 
 
 def load_config(path: str | Path) -> BalanceConfig:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 import xml.etree.ElementTree as ElementTree
 
 import numpy as np
@@ -141,6 +141,42 @@ def _build_pinocchio_model(urdf_xml: str, source: str) -> pin.Model:
     return model
 
 
+def _joint_infos(model: pin.Model, urdf_joints: Mapping[str, Any], source: str
+                 ) -> list[JointInfo]:
+    """One ``JointInfo`` per Pinocchio joint: kind, limits (none when reversed), effort, mimic.
+
+    Raises
+    ------
+    ModelError
+        A joint of more than one DOF, or a mimic of an unknown joint.
+    """
+    joints: list[JointInfo] = []
+    for body in range(1, model.njoints):
+        name = model.names[body]
+        joint_model = model.joints[body]
+        if joint_model.nv != 1:
+            raise ModelError(f'{source}: joint {name!r} has {joint_model.nv} DOF; unsupported')
+        kind = urdf_joints[name]['type']
+        mimic = urdf_joints[name]['mimic']
+        if mimic is not None and mimic[0] not in urdf_joints:
+            raise ModelError(f'{source}: joint {name!r} mimics unknown joint {mimic[0]!r}')
+        bounded = kind != 'continuous'
+        index_q = joint_model.idx_q
+        lower = float(model.lowerPositionLimit[index_q]) if bounded else -np.inf
+        upper = float(model.upperPositionLimit[index_q]) if bounded else np.inf
+        effort = float(model.effortLimit[joint_model.idx_v])
+        joints.append(JointInfo(
+            name=name, kind=kind, body=body,
+            lower=lower if np.isfinite(lower) and lower < upper else -np.inf,
+            upper=upper if np.isfinite(upper) and lower < upper else np.inf,
+            effort_limit=effort if effort > 0 else np.inf,
+            mimic_of=None if mimic is None else mimic[0],
+            multiplier=1.0 if mimic is None else mimic[1],
+            offset=0.0 if mimic is None else mimic[2],
+        ))
+    return joints
+
+
 class Robot:
     """A fixed-base robot from a URDF, with gravity and an optional payload.
 
@@ -194,30 +230,7 @@ class Robot:
                 f'{source}: base_link {self.base_link!r} is moved by a joint; the ground link '
                 f'must be the URDF root {root_link!r} or fixed to it')
 
-        joints: list[JointInfo] = []
-        for body in range(1, model.njoints):
-            name = model.names[body]
-            joint_model = model.joints[body]
-            if joint_model.nv != 1:
-                raise ModelError(f'{source}: joint {name!r} has {joint_model.nv} DOF; unsupported')
-            kind = urdf_joints[name]['type']
-            mimic = urdf_joints[name]['mimic']
-            if mimic is not None and mimic[0] not in urdf_joints:
-                raise ModelError(f'{source}: joint {name!r} mimics unknown joint {mimic[0]!r}')
-            bounded = kind != 'continuous'
-            index_q = joint_model.idx_q
-            lower = float(model.lowerPositionLimit[index_q]) if bounded else -np.inf
-            upper = float(model.upperPositionLimit[index_q]) if bounded else np.inf
-            effort = float(model.effortLimit[joint_model.idx_v])
-            joints.append(JointInfo(
-                name=name, kind=kind, body=body,
-                lower=lower if np.isfinite(lower) and lower < upper else -np.inf,
-                upper=upper if np.isfinite(upper) and lower < upper else np.inf,
-                effort_limit=effort if effort > 0 else np.inf,
-                mimic_of=None if mimic is None else mimic[0],
-                multiplier=1.0 if mimic is None else mimic[1],
-                offset=0.0 if mimic is None else mimic[2],
-            ))
+        joints = _joint_infos(model, urdf_joints, source)
         self.all_joints = tuple(joints)
         self.actuated_joints = tuple(joint for joint in joints if joint.mimic_of is None)
         self.joint_names = tuple(joint.name for joint in self.actuated_joints)

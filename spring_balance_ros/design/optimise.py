@@ -522,34 +522,15 @@ def optimise(
     start = evaluator.candidate(np.clip(initial_unit, 0.0, 1.0))
     initial_value = evaluator.objective(start, goal) if np.all(
         (initial_unit >= 0) & (initial_unit <= 1)) else math.nan
-
     units = _grid_points(len(setup.vary), grid_points, seed)
-    grid_values = np.empty(units.shape[0])
-    for row, unit in enumerate(units):
-        grid_values[row] = evaluator.objective(evaluator.candidate(unit), goal)
-        if progress is not None:
-            progress(row + 1, units.shape[0])
-    feasible = ~np.isnan(grid_values)
-    if not feasible.any() and not start.balanced:
+    grid_values = _grid_values(evaluator, goal, units, progress)
+    if np.isnan(grid_values).all() and not start.balanced:
         raise DesignError(
             f'no balanced design on the grid of {", ".join(item.key for item in setup.vary)} '
             f'within the bounds (re-solving {", ".join(item.key for item in setup.dependents)})',
             best=None)
-    signed = np.where(feasible, -grid_values if goal.maximise else grid_values, np.inf)
-    grid_best_row = int(np.argmin(signed))
-    grid_best = float(grid_values[grid_best_row]) if feasible.any() else math.nan
-    finite = signed[np.isfinite(signed)]
-    if finite.size == 0:
-        finite = np.array([evaluator.minimised(start, goal)])
-    penalty = float(finite.max() + 10.0 * (np.ptp(finite) + abs(finite.max()) + 1.0))
-
-    def function(unit: np.ndarray) -> float:
-        return evaluator.minimised(evaluator.candidate(unit), goal)
-
-    best_start = units[grid_best_row] if feasible.any() else np.clip(initial_unit, 0, 1)
-    _refine(function, best_start, penalty, scale=float(np.abs(finite).max()))
-    balanced = [candidate for candidate in evaluator.cache.values() if candidate.balanced]
-    best = min(balanced, key=lambda candidate: evaluator.minimised(candidate, goal))
+    best, grid_best = _refined_best(evaluator, goal, units, grid_values,
+                                    np.clip(initial_unit, 0, 1), start)
     final_problem = problem.with_springs(best.springs)
     solved = solve_problem(final_problem, setup.dependents, bounds=setup.dependent_bounds,
                            tolerance=tolerance, step_deg=step_deg, method=method, starts=2)
@@ -563,6 +544,43 @@ def optimise(
         efficiency_index=evaluator.objective(best, Objective('efficiency_index',
                                                              'efficiency_index')),
         index_step_deg=index_step_deg)
+
+
+def _grid_values(evaluator: CandidateEvaluator, goal: Objective, units: np.ndarray,
+                 progress: Progress | None) -> np.ndarray:
+    """The objective at every grid point (NaN where no balanced candidate was found)."""
+    grid_values = np.empty(units.shape[0])
+    for row, unit in enumerate(units):
+        grid_values[row] = evaluator.objective(evaluator.candidate(unit), goal)
+        if progress is not None:
+            progress(row + 1, units.shape[0])
+    return grid_values
+
+
+def _refined_best(evaluator: CandidateEvaluator, goal: Objective, units: np.ndarray,
+                  grid_values: np.ndarray, initial_unit: np.ndarray, start: Candidate
+                  ) -> tuple[Candidate, float]:
+    """The best balanced candidate after refining from the grid's best (or the start).
+
+    Unbalanced points cost ``penalty``, above every finite value seen; returns the best
+    candidate and the grid's best value (NaN without a balanced grid point).
+    """
+    feasible = ~np.isnan(grid_values)
+    signed = np.where(feasible, -grid_values if goal.maximise else grid_values, np.inf)
+    grid_best_row = int(np.argmin(signed))
+    grid_best = float(grid_values[grid_best_row]) if feasible.any() else math.nan
+    finite = signed[np.isfinite(signed)]
+    if finite.size == 0:
+        finite = np.array([evaluator.minimised(start, goal)])
+    penalty = float(finite.max() + 10.0 * (np.ptp(finite) + abs(finite.max()) + 1.0))
+
+    def function(unit: np.ndarray) -> float:
+        return evaluator.minimised(evaluator.candidate(unit), goal)
+
+    best_start = units[grid_best_row] if feasible.any() else initial_unit
+    _refine(function, best_start, penalty, scale=float(np.abs(finite).max()))
+    balanced = [candidate for candidate in evaluator.cache.values() if candidate.balanced]
+    return min(balanced, key=lambda candidate: evaluator.minimised(candidate, goal)), grid_best
 
 
 @dataclass(frozen=True)

@@ -187,35 +187,10 @@ def optimise_pivot(*, crank: float, cmax: float, theta: np.ndarray,
     grid_angle, grid_ratio = float(angles[best_j]), float(ratios[best_i])
     grid_error = float(grid[best_i, best_j])
 
-    angle_box = _neighbours(angles, int(best_j))
-    ratio_box = _neighbours(ratios, int(best_i))
-    count = [0]
-
-    def objective(angle: float, ratio: float) -> float:
-        count[0] += 1
-        return _mean_error(crank, cmax, theta, spring, angle, ratio)
-
+    candidate, refinements = _refine_pivot(
+        crank, cmax, theta, spring, grid_angle, grid_ratio,
+        _neighbours(angles, int(best_j)), _neighbours(ratios, int(best_i)))
     best = (grid_angle, grid_ratio, grid_error)
-    free_angle = angle_box[0] < angle_box[1]
-    free_ratio = ratio_box[0] < ratio_box[1]
-    if free_angle and free_ratio:
-        result = minimize(
-            lambda x: objective(float(x[0]), float(x[1])), np.array([grid_angle, grid_ratio]),
-            method='Nelder-Mead', bounds=[angle_box, ratio_box],
-            options={'xatol': 1e-4, 'fatol': 1e-7, 'maxiter': 400,
-                     'initial_simplex': _simplex(grid_angle, grid_ratio, angle_box, ratio_box)})
-        candidate = (float(result.x[0]), float(result.x[1]), float(result.fun))
-    elif free_angle or free_ratio:
-        bounds = angle_box if free_angle else ratio_box
-        result = minimize_scalar(
-            (lambda a: objective(a, grid_ratio)) if free_angle else (
-                lambda r: objective(grid_angle, r)),
-            bounds=bounds, method='bounded', options={'xatol': 1e-5})
-        x = float(result.x)
-        candidate = (x, grid_ratio, float(result.fun)) if free_angle else (
-            grid_angle, x, float(result.fun))
-    else:
-        candidate = best
     refined = candidate[2] < grid_error
     if refined:
         best = candidate
@@ -231,7 +206,42 @@ def optimise_pivot(*, crank: float, cmax: float, theta: np.ndarray,
         grid_best_mean_error_pct=grid_error,
         at_angle_bound=_on_bound(angle_deg, angle_bounds),
         at_ratio_bound=_on_bound(ratio, ratio_bounds),
-        refined=refined, evaluations=evaluations + count[0] + 1)
+        refined=refined, evaluations=evaluations + refinements + 1)
+
+
+def _refine_pivot(crank: float, cmax: float, theta: np.ndarray, spring: SpringChoice,
+                  grid_angle: float, grid_ratio: float, angle_box: tuple[float, float],
+                  ratio_box: tuple[float, float]) -> tuple[tuple[float, float, float], int]:
+    """A local search from the grid's best within its neighbouring cells.
+
+    Nelder-Mead in (angle, ratio), or a bounded scalar search where one is fixed; returns
+    ``(angle_deg, ratio, mean error)`` and the count of evaluations it made.
+    """
+    count = [0]
+
+    def objective(angle: float, ratio: float) -> float:
+        count[0] += 1
+        return _mean_error(crank, cmax, theta, spring, angle, ratio)
+
+    free_angle = angle_box[0] < angle_box[1]
+    free_ratio = ratio_box[0] < ratio_box[1]
+    if free_angle and free_ratio:
+        result = minimize(
+            lambda x: objective(float(x[0]), float(x[1])), np.array([grid_angle, grid_ratio]),
+            method='Nelder-Mead', bounds=[angle_box, ratio_box],
+            options={'xatol': 1e-4, 'fatol': 1e-7, 'maxiter': 400,
+                     'initial_simplex': _simplex(grid_angle, grid_ratio, angle_box, ratio_box)})
+        return (float(result.x[0]), float(result.x[1]), float(result.fun)), count[0]
+    if free_angle or free_ratio:
+        bounds = angle_box if free_angle else ratio_box
+        result = minimize_scalar(
+            (lambda a: objective(a, grid_ratio)) if free_angle else (
+                lambda r: objective(grid_angle, r)),
+            bounds=bounds, method='bounded', options={'xatol': 1e-5})
+        x = float(result.x)
+        return ((x, grid_ratio, float(result.fun)) if free_angle else
+                (grid_angle, x, float(result.fun))), count[0]
+    return (grid_angle, grid_ratio, math.inf), 0
 
 
 def _neighbours(values: np.ndarray, index: int) -> tuple[float, float]:

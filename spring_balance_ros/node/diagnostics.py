@@ -136,8 +136,9 @@ def residual_thresholds(
             raise ValueError(f'{name} must be a positive number, got {fraction!r}')
     warn_override = _per_joint('diagnostics.residual_warn', warn_absolute, count)
     error_override = _per_joint('diagnostics.residual_error', error_absolute, count)
-    warn = np.where(warn_override > 0.0, warn_override, limits * warn_fraction)
-    error = np.where(error_override > 0.0, error_override, limits * error_fraction)
+    with np.errstate(over='ignore'):  # a huge fraction of a limit is no threshold (inf)
+        warn = np.where(warn_override > 0.0, warn_override, limits * warn_fraction)
+        error = np.where(error_override > 0.0, error_override, limits * error_fraction)
     origin = []
     for index, limit in enumerate(limits):
         parts = []

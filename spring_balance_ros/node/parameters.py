@@ -363,8 +363,8 @@ def validate_payload(settings: NodeSettings, link_names: Sequence[str] | None
     mass = settings.payload_mass
     if not math.isfinite(mass):
         raise ValueError(f'{PAYLOAD_MASS} must be finite, got {mass!r}')
-    if mass < 0.0:
-        raise ValueError(f'{PAYLOAD_MASS} must be >= 0 kg, got {mass:g}')
+    if mass < 0.0 or math.copysign(1.0, mass) < 0.0:  # -0.0 is a typo, not "no payload"
+        raise ValueError(f'{PAYLOAD_MASS} must be >= 0 kg, got {mass!r}')
     if mass > MAX_PAYLOAD_MASS:
         raise ValueError(f'{PAYLOAD_MASS} must be at most {MAX_PAYLOAD_MASS:g} kg, got {mass:g}')
     com = settings.payload_com

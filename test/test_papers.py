@@ -22,7 +22,7 @@ import pytest
 
 from helpers import CONFIG_DIR
 from spring_balance_ros.core import (
-    Attachment, load_config, Spring, summarise_workspace, ZeroFreeLength)
+    Attachment, load_config, split, Spring, summarise_workspace, ZeroFreeLength)
 
 # Juang et al. 2022, Table 3 / eq. 7 with g = 9.8 (independent of the code: closed forms)
 R2, R3, R4 = 0.360, 0.445, 0.300
@@ -190,3 +190,26 @@ def test_undefined_spring_efficiency_says_why(arm7_model):
         assert np.isnan(value) == (name in reasons)
     assert 's_link2_link4' in arm7_model.split_excluded
     assert 'ZFL' in arm7_model.split_excluded['s_link2_link4']
+
+
+def test_efficiency_classes_are_typed_records_of_the_paper(default_model):
+    """Juang et al. 2022, eq. 18-22: the class of each of Lambda_3-1's springs, and a reason.
+
+    By hand from config/default.yaml: s14 starts on link1 (ground) and spans two joints; s12 and
+    s34 span one joint each; s24 joins two moving links with (0, 0) attachments. A (90, 0)
+    spring between moving links has no defined efficiency, and its record says why.
+    """
+    classes = default_model.plan.efficiency_class
+    assert {name: item.kind for name, item in classes.items()} == {
+        's14': split.GROUND_CONNECTED, 's12': split.MONO_ARTICULATED,
+        's24': split.PLANAR_00, 's34': split.MONO_ARTICULATED}
+    assert all(item.defined and item.reason == '' for item in classes.values())
+    odd = Spring('s24_odd', ZeroFreeLength(1000.0), Attachment('link2', distance=0.18,
+                                                                angle_deg=90),
+                 Attachment('link4', distance=0.087, angle_deg=0))
+    model = default_model.with_springs([*default_model.springs[:1], odd])
+    record = model.plan.efficiency_class['s24_odd']
+    assert record.kind == split.UNDEFINED and not record.defined
+    assert 's24_odd' in record.reason and '(90, 0)' in record.reason
+    assert model.spring_efficiency_reasons == {'s24_odd': record.reason}
+    assert np.isnan(model.evaluate(np.radians([10.0, 20.0, 30.0])).spring_efficiency[1])

@@ -210,9 +210,9 @@ class BalanceModel:
     def spring_efficiency_reasons(self) -> dict[str, str]:
         """Why a spring's efficiency is NaN, by spring name (only springs where it is)."""
         reasons = dict(self.plan.excluded)
-        for name, value in self.plan.efficiency_class.items():
-            if ' ' in value:  # a reason, not a class name
-                reasons[name] = value
+        for name, efficiency_class in self.plan.efficiency_class.items():
+            if not efficiency_class.defined:
+                reasons[name] = efficiency_class.reason
         return reasons
 
     # -- set-up ---------------------------------------------------------------------------------
@@ -296,7 +296,7 @@ class BalanceModel:
             robot.body_masses, robot.body_levers, robot.gravity)
         self._prepare_split_sums()
         self._efficiency_undefined = np.flatnonzero(
-            [name not in plan.efficiency_class or ' ' in plan.efficiency_class[name]
+            [name not in plan.efficiency_class or not plan.efficiency_class[name].defined
              for name in self.spring_names])
         self._positions_are_pinocchio = (not robot.has_mimic
                                          and robot.model.nq == robot.model.nv)

@@ -42,7 +42,7 @@ are not identically zero.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Mapping, NamedTuple, Sequence
 
 import numpy as np
 
@@ -64,6 +64,30 @@ MONO_ARTICULATED = 'mono_articulated'
 GROUND_CONNECTED = 'ground_connected'
 PLANAR_00 = 'planar_0_0'
 PLANAR_180_180 = 'planar_180_180'
+#: The kind of a spring whose efficiency is not defined (``EfficiencyClass.reason`` says why).
+UNDEFINED = 'undefined'
+
+
+@dataclass(frozen=True)
+class EfficiencyClass:
+    """A spring's efficiency class: one of the defined kinds, or ``UNDEFINED`` with a reason.
+
+    Attributes
+    ----------
+    kind
+        ``MONO_ARTICULATED``, ``GROUND_CONNECTED``, ``PLANAR_00``, ``PLANAR_180_180`` or
+        ``UNDEFINED``.
+    reason
+        Why the efficiency is undefined ('' for a defined kind).
+    """
+
+    kind: str
+    reason: str = ''
+
+    @property
+    def defined(self) -> bool:
+        """Whether the spring efficiency e_S of this class is defined."""
+        return self.kind != UNDEFINED
 
 
 @dataclass(frozen=True)
@@ -103,7 +127,7 @@ class SplitPlan:
     efficiency_x: np.ndarray
     efficiency_y: np.ndarray
     excluded: Mapping[str, str]
-    efficiency_class: Mapping[str, str]
+    efficiency_class: Mapping[str, EfficiencyClass]
 
     @property
     def pair_count(self) -> int:
@@ -176,24 +200,26 @@ def split_ground_bodies(robot: Robot, rule: str = 'auto') -> frozenset[int]:
     return frozenset(ground)
 
 
-def _classify(resolved: ResolvedSpring, ground: frozenset[int]) -> tuple[str | None, str]:
+def _classify(resolved: ResolvedSpring, ground: frozenset[int]) -> EfficiencyClass:
     """Spring-efficiency class and, when undefined, the reason."""
     spring = resolved.spring
     if len(resolved.path) == 2:
-        return MONO_ARTICULATED, ''
+        return EfficiencyClass(MONO_ARTICULATED)
     if resolved.path[0] in ground:
-        return GROUND_CONNECTED, ''
+        return EfficiencyClass(GROUND_CONNECTED)
     angles = (spring.proximal.angle_deg, spring.distal.angle_deg)
     if spring.proximal.planar and spring.distal.planar:
         alpha, beta = (float(np.mod(angle, 360.0)) for angle in angles)
         if np.isclose(alpha, 0.0) and np.isclose(beta, 0.0):
-            return PLANAR_00, ''
+            return EfficiencyClass(PLANAR_00)
         if np.isclose(alpha, 180.0) and np.isclose(beta, 180.0):
-            return PLANAR_180_180, ''
-        return None, (f'spring efficiency is defined for ground-connected, mono-articulated, '
-                      f'(0, 0) and (180, 180) springs; {spring.name} is ({alpha:g}, {beta:g})')
-    return None, (f'spring efficiency of a multi-articulated spring between moving links needs '
-                  f'planar (0, 0) or (180, 180) attachments; {spring.name} uses 3-D points')
+            return EfficiencyClass(PLANAR_180_180)
+        return EfficiencyClass(UNDEFINED, (
+            f'spring efficiency is defined for ground-connected, mono-articulated, '
+            f'(0, 0) and (180, 180) springs; {spring.name} is ({alpha:g}, {beta:g})'))
+    return EfficiencyClass(UNDEFINED, (
+        f'spring efficiency of a multi-articulated spring between moving links needs '
+        f'planar (0, 0) or (180, 180) attachments; {spring.name} uses 3-D points'))
 
 
 def link_lengths(
@@ -270,6 +296,70 @@ def _identically_zero(robot: Robot, path: Sequence[int], vectors: Sequence[np.nd
                for vector, axis in candidates)
 
 
+class _Pair(NamedTuple):
+    """One pair (t, t') of a spring's segments, as ``build_split_plan`` collects it."""
+
+    first: int  # segment index of w_t (nearer the base)
+    second: int  # segment index of w_t'
+    stiffness: float  # k of the spring
+    normaliser: float  # r_t r_t'
+    spring: int  # spring index
+    ground: bool  # a balancing pair: w_t on a ground body, w_t' on a moving one
+    span: tuple[int, ...]  # model joints the pair's torque acts on
+    efficiency_x: bool  # a balancing pair of the spring's efficiency class (x_s)
+    efficiency_y: bool  # a balanced pair of the spring's efficiency class (y_s)
+
+
+def _is_balancing(kind: str, ground_pair: bool, first: int, second: int, last: int) -> bool:
+    """Whether a pair counts towards x_s (else y_s) for a spring of efficiency class ``kind``."""
+    if kind == GROUND_CONNECTED:
+        return ground_pair
+    if kind == PLANAR_00:
+        return first == 0
+    if kind == PLANAR_180_180:
+        return second == last
+    return True
+
+
+def _spring_pairs(robot: Robot, item: ResolvedSpring, index: int, first_segment: int,
+                  efficiency_class: EfficiencyClass, lengths: Mapping[int, float],
+                  ground: frozenset[int]) -> list[_Pair]:
+    """The pairs of one split spring whose segments start at ``first_segment``."""
+    path, last = item.path, len(item.path) - 1
+    vectors = segment_vectors(robot, item)
+    zero = [float(np.linalg.norm(vector)) <= LENGTH_TOLERANCE for vector in vectors]
+    defined = efficiency_class.defined
+    pairs = []
+    for first in range(last + 1):
+        for second in range(first + 1, last + 1):
+            if zero[first] or zero[second]:
+                continue  # a zero-length segment: the pair term is identically zero
+            spanned = tuple(int(robot.tree.velocity_index[path[position]])
+                            for position in range(first + 1, second + 1)
+                            if not _identically_zero(robot, path, vectors, first, second,
+                                                     position))
+            ground_pair = path[first] in ground and path[second] not in ground
+            balancing = _is_balancing(efficiency_class.kind, ground_pair, first, second, last)
+            pairs.append(_Pair(
+                first=first_segment + first, second=first_segment + second,
+                stiffness=item.spring.law.stiffness,
+                normaliser=lengths[path[first]] * lengths[path[second]],
+                spring=index, ground=ground_pair, span=spanned,
+                efficiency_x=defined and balancing, efficiency_y=defined and not balancing))
+    return pairs
+
+
+def _exclusion(robot: Robot, item: ResolvedSpring) -> str:
+    """Why the split leaves a spring out ('' when it splits it)."""
+    spring = item.spring
+    if not isinstance(spring.law, ZeroFreeLength):
+        return f'{spring.law.law} spring: the split applies to ZFL springs'
+    prismatic = [robot.model.names[body] for body in item.path[1:] if robot.tree.prismatic[body]]
+    if prismatic:
+        return f'prismatic joint {prismatic[0]} on the spring path: the split is undefined'
+    return ''
+
+
 def build_split_plan(
     robot: Robot,
     resolved: Sequence[ResolvedSpring],
@@ -286,81 +376,54 @@ def build_split_plan(
     """
     body_count = robot.tree.body_count
     spring_count = len(resolved)
-    nv = robot.model.nv
-    segment_start, segment_end = [], []
-    # (first segment, second segment, k, r r', spring, ground, spanned joints, x, y)
-    pairs: list[tuple[int, int, float, float, int, bool, list[int], bool, bool]] = []
+    segment_start: list[int] = []
+    segment_end: list[int] = []
+    pairs: list[_Pair] = []
     excluded: dict[str, str] = {}
-    classes: dict[str, str] = {}
+    classes: dict[str, EfficiencyClass] = {}
     for index, item in enumerate(resolved):
-        spring = item.spring
-        if not isinstance(spring.law, ZeroFreeLength):
-            excluded[spring.name] = f'{spring.law.law} spring: the split applies to ZFL springs'
+        reason = _exclusion(robot, item)
+        if reason:
+            excluded[item.spring.name] = reason
             continue
-        prismatic = [robot.model.names[body] for body in item.path[1:]
-                     if robot.tree.prismatic[body]]
-        if prismatic:
-            excluded[spring.name] = (
-                f'prismatic joint {prismatic[0]} on the spring path: the split is undefined')
-            continue
-        spring_class, reason = _classify(item, ground)
-        classes[spring.name] = spring_class or reason
-        path = item.path
-        last = len(path) - 1
-        vectors = segment_vectors(robot, item)
-        zero = [float(np.linalg.norm(vector)) <= LENGTH_TOLERANCE for vector in vectors]
-        first_segment = len(segment_start)
+        classes[item.spring.name] = efficiency_class = _classify(item, ground)
+        pairs.extend(_spring_pairs(robot, item, index, len(segment_start), efficiency_class,
+                                   lengths, ground))
         # points: body origins 0..B-1, proximal B + s, distal B + S + s
+        path, last = item.path, len(item.path) - 1
         for position, body in enumerate(path):
-            start = body_count + index if position == 0 else body
-            end = body_count + spring_count + index if position == last else path[position + 1]
-            segment_start.append(start)
-            segment_end.append(end)
-        for first in range(last + 1):
-            for second in range(first + 1, last + 1):
-                if zero[first] or zero[second]:
-                    continue  # a zero-length segment: the pair term is identically zero
-                spanned = [robot.tree.velocity_index[path[position]]
-                           for position in range(first + 1, second + 1)
-                           if not _identically_zero(robot, path, vectors, first, second,
-                                                    position)]
-                balancing_pair = path[first] in ground and path[second] not in ground
-                if spring_class == GROUND_CONNECTED:
-                    balancing = balancing_pair
-                elif spring_class == PLANAR_00:
-                    balancing = first == 0
-                elif spring_class == PLANAR_180_180:
-                    balancing = second == last
-                else:
-                    balancing = True
-                defined = spring_class is not None
-                pairs.append((
-                    first_segment + first, first_segment + second,
-                    spring.law.stiffness, lengths[path[first]] * lengths[path[second]],
-                    index, balancing_pair, spanned, defined and balancing,
-                    defined and not balancing,
-                ))
-    pair_count = len(pairs)
-    span = np.zeros((pair_count, nv))
-    efficiency_x = np.zeros((pair_count, spring_count))
-    efficiency_y = np.zeros((pair_count, spring_count))
-    for row, pair in enumerate(pairs):
-        span[row, pair[6]] = 1.0
-        efficiency_x[row, pair[4]] = float(pair[7])
-        efficiency_y[row, pair[4]] = float(pair[8])
+            segment_start.append(body_count + index if position == 0 else body)
+            segment_end.append(body_count + spring_count + index if position == last
+                               else path[position + 1])
+    return _plan_from_pairs(pairs, segment_start, segment_end, robot.model.nv, spring_count,
+                            excluded, classes)
 
-    def column(position: int, dtype: type) -> np.ndarray:
-        return np.array([pair[position] for pair in pairs], dtype=dtype)
+
+def _plan_from_pairs(pairs: Sequence[_Pair], segment_start: Sequence[int],
+                     segment_end: Sequence[int], nv: int, spring_count: int,
+                     excluded: Mapping[str, str],
+                     classes: Mapping[str, EfficiencyClass]) -> SplitPlan:
+    """The ``SplitPlan`` arrays of the collected pairs."""
+    span = np.zeros((len(pairs), nv))
+    efficiency_x = np.zeros((len(pairs), spring_count))
+    efficiency_y = np.zeros((len(pairs), spring_count))
+    for row, pair in enumerate(pairs):
+        span[row, list(pair.span)] = 1.0
+        efficiency_x[row, pair.spring] = float(pair.efficiency_x)
+        efficiency_y[row, pair.spring] = float(pair.efficiency_y)
+
+    def column(field: str, dtype: type) -> np.ndarray:
+        return np.array([getattr(pair, field) for pair in pairs], dtype=dtype)
 
     return SplitPlan(
         segment_start=np.array(segment_start, dtype=np.intp),
         segment_end=np.array(segment_end, dtype=np.intp),
-        pair_first=column(0, np.intp),
-        pair_second=column(1, np.intp),
-        pair_stiffness=column(2, float),
-        pair_normaliser=column(3, float),
-        pair_spring=column(4, np.intp),
-        pair_ground=column(5, bool),
+        pair_first=column('first', np.intp),
+        pair_second=column('second', np.intp),
+        pair_stiffness=column('stiffness', float),
+        pair_normaliser=column('normaliser', float),
+        pair_spring=column('spring', np.intp),
+        pair_ground=column('ground', bool),
         pair_span=span,
         efficiency_x=efficiency_x,
         efficiency_y=efficiency_y,

@@ -204,8 +204,8 @@ def test_efficiency_classes_are_typed_records_of_the_paper(default_model):
         's14': split.GROUND_CONNECTED, 's12': split.MONO_ARTICULATED,
         's24': split.PLANAR_00, 's34': split.MONO_ARTICULATED}
     assert all(item.defined and item.reason == '' for item in classes.values())
-    odd = Spring('s24_odd', ZeroFreeLength(1000.0), Attachment('link2', distance=0.18,
-                                                                angle_deg=90),
+    odd = Spring('s24_odd', ZeroFreeLength(1000.0),
+                 Attachment('link2', distance=0.18, angle_deg=90),
                  Attachment('link4', distance=0.087, angle_deg=0))
     model = default_model.with_springs([*default_model.springs[:1], odd])
     record = model.plan.efficiency_class['s24_odd']

@@ -48,8 +48,10 @@ that differs from training by more than ``VALIDATION_GAP`` is flagged.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field, replace
 import math
+import time
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
@@ -420,8 +422,6 @@ def single_threaded_blas() -> Any:
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:  # optional: the fit is correct either way
-        import contextlib
-
         return contextlib.nullcontext()
     return threadpool_limits(limits=1, user_api='blas')
 
@@ -649,30 +649,10 @@ def fit_assist(
         An unknown the fit cannot take (a planar ``a``/``b``, a law without stiffness), an
         unknown objective, bad weights, or no unknowns at all.
     """
-    import time
-
     started = time.monotonic()
     parameters = tuple(parameters)
-    if objective not in OBJECTIVES:
-        raise ParameterError(f'objective must be one of {", ".join(OBJECTIVES)}, got '
-                             f'{objective!r}')
-    if not parameters:
-        raise ParameterError('nothing to fit (no parameters)')
-    if not fits_fast(problem.springs, parameters):
-        raise ParameterError('the assist fit takes stiffness, proximal.point and distal.point '
-                             '(free_length, preload of linear springs) of ZFL and linear '
-                             'springs only')
-    if starts < 1:
-        raise ParameterError(f'--starts must be at least 1, got {starts}')
+    joint_weights = _checked_inputs(problem, parameters, objective, starts, weights)
     robot = problem.robot
-    count = len(robot.joint_names)
-    joint_weights = np.ones(count) if weights is None else np.asarray(weights, dtype=float)
-    if joint_weights.shape != (count,) or not np.all(np.isfinite(joint_weights)) \
-            or np.any(joint_weights < 0):
-        raise ParameterError(f'--weights: expected {count} numbers >= 0 '
-                             f'({", ".join(robot.joint_names)})')
-    import contextlib
-
     with single_threaded_blas() if single_thread else contextlib.nullcontext():
         training_sampler = problem.sampler(max_configurations=samples, seed=seed)
         training = training_sampler.array()
@@ -684,73 +664,159 @@ def fit_assist(
         goal = _Objective(fit, parameters, joint_weights / scale, regularisation, k_ref,
                           _balls(parameters, point_radius))
         initial = values_of(problem.springs, parameters)
-        rng = np.random.default_rng(seed)
-        best: tuple[float, np.ndarray] | None = None
-        balanced = False
-        for start_index in range(starts):
-            start = initial if start_index == 0 else _random_start(rng, initial, bounds,
-                                                                   parameters)
-            start = _inside(goal.linear_stiffness(_inside(start, bounds), bounds), bounds)
-            try:
-                found = least_squares(
-                    goal.rows, start, jac=goal.jacobian, bounds=(bounds[:, 0], bounds[:, 1]),
-                    x_scale=_x_scale(start, bounds, parameters, k_ref), method='trf',
-                    xtol=1e-10, ftol=1e-10, gtol=1e-10,
-                    max_nfev=max_nfev or 20 * (len(parameters) + 1))
-            except ValueError:
-                continue
-            fitted = found.fun[:found.fun.size - goal.stiffness.size]
-            cost = float(fitted @ fitted)
-            worst = float(np.abs(fitted).max(initial=0.0)) * math.sqrt(training.shape[0])
-            if best is None or cost < best[0]:
-                best = (cost, found.x)
-                balanced = worst <= BALANCED_SHARE
-            if progress is not None:
-                if note is not None:
-                    note(f'best RMS {100 * math.sqrt(best[0]):.3g} % of peak gravity')
-                progress(start_index + 1, starts)
-            if balanced:  # balanced: no start can do much better
-                if progress is not None:
-                    progress(starts, starts)
-                break
-        if best is None:
-            raise DesignError('the assist fit could not start inside the bounds')
-        values = best[1]
-        if regularisation > 0 and not balanced:
-            values = _smallest_stiffness(goal, values, bounds, parameters, k_ref, max_nfev)
-        if objective == 'peak':
-            values = _minimise_peak(goal, values, bounds)
-        values, moved = goal.into_balls(values)
-        if moved:
-            values = _inside(goal.linear_stiffness(values, bounds), bounds)
+        solver = _Solver(goal, bounds, parameters, k_ref, max_nfev)
+        values, balanced = _multistart(solver, initial, starts=starts, seed=seed,
+                                       poses=training.shape[0], progress=progress, note=note)
+        values = _polish(solver, values, objective=objective, balanced=balanced)
         jacobian = goal.jacobian(values)[:-goal.stiffness.size or None]
         free = _free_directions(jacobian, _x_scale(values, bounds, parameters, k_ref))
         solved = set_values(problem.springs, parameters, values)
         design = problem.with_springs(solved)
         training_residual = (fit.gravity - fit.fixed_torque
                              - fit.evaluate(values, jacobian=False)[0])
-        floor = residual_floor(robot, solved, problem.ranges(), seed=seed)
-        validation_sampler = _validation_sampler(problem, validation_samples, seed + 1)
-        validation = np.concatenate([validation_sampler.array(), floor.poses()])
-        evaluation = design.model().evaluate_batch(validation)
-        figures = spring_figures(design, solved, validation)
+        check = _validate_on_sample(problem, design, solved, samples=validation_samples,
+                                    seed=seed)
     training_figures = JointFigures.of(fit.gravity, training_residual)
-    validation_figures = JointFigures.of(evaluation.gravity_torque, evaluation.residual_torque)
+    validation_figures = check.figures
     limit = (1e-6 * max(1.0, float(validation_figures.peak_gravity.max(initial=0.0)))
              if tolerance is None else float(tolerance))
     return AssistResult(
         springs=solved, parameters=parameters, initial=initial, values=np.asarray(values),
         bounds=bounds, objective=objective, joint_names=robot.joint_names,
-        training=training_figures, validation=validation_figures, floor=floor,
+        training=training_figures, validation=validation_figures, floor=check.floor,
         free_directions=free,
         balanced=bool(np.all(validation_figures.peak_residual <= limit)), tolerance=limit,
         starts=starts, evaluations=goal.evaluations,
         training_sampler=training_sampler.describe(),
-        validation_sampler={**validation_sampler.describe(),
-                            'witness_poses': int(floor.poses().shape[0])},
-        spring_figures=figures, added=tuple(added),
+        validation_sampler={**check.sampler,
+                            'witness_poses': int(check.floor.poses().shape[0])},
+        spring_figures=check.spring_figures, added=tuple(added),
         config=None if design.config is None else design.config,
         seconds=time.monotonic() - started)
+
+
+def _checked_inputs(problem: DesignProblem, parameters: Sequence[Parameter], objective: str,
+                    starts: int, weights: Sequence[float] | None) -> np.ndarray:
+    """The joint weights, once the fit's inputs are checked (ParameterError otherwise)."""
+    if objective not in OBJECTIVES:
+        raise ParameterError(f'objective must be one of {", ".join(OBJECTIVES)}, got '
+                             f'{objective!r}')
+    if not parameters:
+        raise ParameterError('nothing to fit (no parameters)')
+    if not fits_fast(problem.springs, parameters):
+        raise ParameterError('the assist fit takes stiffness, proximal.point and distal.point '
+                             '(free_length, preload of linear springs) of ZFL and linear '
+                             'springs only')
+    if starts < 1:
+        raise ParameterError(f'--starts must be at least 1, got {starts}')
+    names = problem.robot.joint_names
+    count = len(names)
+    joint_weights = np.ones(count) if weights is None else np.asarray(weights, dtype=float)
+    if joint_weights.shape != (count,) or not np.all(np.isfinite(joint_weights)) \
+            or np.any(joint_weights < 0):
+        raise ParameterError(f'--weights: expected {count} numbers >= 0 ({", ".join(names)})')
+    return joint_weights
+
+
+@dataclass(frozen=True)
+class _Solver:
+    """The bounded trust-region least squares of one fit, with its fixed settings."""
+
+    goal: _Objective
+    bounds: np.ndarray
+    parameters: Sequence[Parameter]
+    k_ref: float
+    max_nfev: int | None
+
+    def solve(self, start: np.ndarray) -> Any:
+        """``scipy.optimize.least_squares`` of the goal's rows from ``start`` (ValueError)."""
+        bounds = self.bounds
+        return least_squares(
+            self.goal.rows, start, jac=self.goal.jacobian, bounds=(bounds[:, 0], bounds[:, 1]),
+            x_scale=_x_scale(start, bounds, self.parameters, self.k_ref), method='trf',
+            xtol=1e-10, ftol=1e-10, gtol=1e-10,
+            max_nfev=self.max_nfev or 20 * (len(self.parameters) + 1))
+
+    def converge(self, start: np.ndarray) -> np.ndarray:
+        """The solution from ``start``, clipped into the bounds."""
+        return _inside(self.solve(start).x, self.bounds)
+
+
+def _multistart(solver: _Solver, initial: np.ndarray, *, starts: int, seed: int, poses: int,
+                progress: Progress | None, note: Callable[[str], None] | None
+                ) -> tuple[np.ndarray, bool]:
+    """The best of ``starts`` fits (the first from ``initial``), and whether it balances.
+
+    A start balances when its training peak residual is at most ``BALANCED_SHARE`` of the
+    peak gravity (``abs(row) sqrt(poses)``: the rows are RMS-normalised); then no further
+    start can do much better and the search stops.
+    """
+    goal, bounds = solver.goal, solver.bounds
+    rng = np.random.default_rng(seed)
+    best: tuple[float, np.ndarray] | None = None
+    balanced = False
+    for start_index in range(starts):
+        start = initial if start_index == 0 else _random_start(rng, initial, bounds,
+                                                               solver.parameters)
+        start = _inside(goal.linear_stiffness(_inside(start, bounds), bounds), bounds)
+        try:
+            found = solver.solve(start)
+        except ValueError:
+            continue
+        fitted = found.fun[:found.fun.size - goal.stiffness.size]
+        cost = float(fitted @ fitted)
+        worst = float(np.abs(fitted).max(initial=0.0)) * math.sqrt(poses)
+        if best is None or cost < best[0]:
+            best = (cost, found.x)
+            balanced = worst <= BALANCED_SHARE
+        if progress is not None:
+            if note is not None:
+                note(f'best RMS {100 * math.sqrt(best[0]):.3g} % of peak gravity')
+            progress(start_index + 1, starts)
+        if balanced:
+            if progress is not None:
+                progress(starts, starts)
+            break
+    if best is None:
+        raise DesignError('the assist fit could not start inside the bounds')
+    return best[1], balanced
+
+
+def _polish(solver: _Solver, values: np.ndarray, *, objective: str, balanced: bool
+            ) -> np.ndarray:
+    """Small stiffness (unless balanced), the peak objective, then points into their balls."""
+    goal, bounds = solver.goal, solver.bounds
+    if goal.regularisation > 0 and not balanced:
+        values = _smallest_stiffness(solver, values)
+    if objective == 'peak':
+        values = _minimise_peak(goal, values, bounds)
+    values, moved = goal.into_balls(values)
+    if moved:
+        values = _inside(goal.linear_stiffness(values, bounds), bounds)
+    return values
+
+
+@dataclass(frozen=True)
+class _SampleCheck:
+    """The fitted design on poses it was not fitted on (``_validate_on_sample``)."""
+
+    floor: Floor
+    sampler: dict[str, Any]
+    figures: JointFigures
+    spring_figures: tuple[dict[str, Any], ...]
+
+
+def _validate_on_sample(problem: DesignProblem, design: DesignProblem, solved: Sequence[Spring],
+                        *, samples: int, seed: int) -> _SampleCheck:
+    """Evaluate the design on a fresh sample (seed + 1) plus the residual floor's witnesses."""
+    floor = residual_floor(problem.robot, solved, problem.ranges(), seed=seed)
+    sampler = _validation_sampler(problem, samples, seed + 1)
+    validation = np.concatenate([sampler.array(), floor.poses()])
+    evaluation = design.model().evaluate_batch(validation)
+    return _SampleCheck(
+        floor=floor, sampler=sampler.describe(),
+        figures=JointFigures.of(evaluation.gravity_torque, evaluation.residual_torque),
+        spring_figures=spring_figures(design, solved, validation))
 
 
 def _balls(parameters: Sequence[Parameter], point_radius: Mapping[str, float] | None
@@ -765,19 +831,7 @@ def _balls(parameters: Sequence[Parameter], point_radius: Mapping[str, float] | 
     return balls
 
 
-def _least_squares(goal: _Objective, start: np.ndarray, bounds: np.ndarray,
-                   parameters: Sequence[Parameter], k_ref: float, max_nfev: int | None
-                   ) -> np.ndarray:
-    found = least_squares(goal.rows, start, jac=goal.jacobian, bounds=(bounds[:, 0], bounds[:, 1]),
-                          x_scale=_x_scale(start, bounds, parameters, k_ref), method='trf',
-                          xtol=1e-10, ftol=1e-10, gtol=1e-10,
-                          max_nfev=max_nfev or 20 * (len(parameters) + 1))
-    return _inside(found.x, bounds)
-
-
-def _smallest_stiffness(goal: _Objective, values: np.ndarray, bounds: np.ndarray,
-                        parameters: Sequence[Parameter], k_ref: float, max_nfev: int | None
-                        ) -> np.ndarray:
+def _smallest_stiffness(solver: _Solver, values: np.ndarray) -> np.ndarray:
     """Slide along the fit's flat directions towards small stiffness, keeping the fit.
 
     The tiny regularisation breaks ties but barely moves a converged solver. Here the stiffness
@@ -786,6 +840,7 @@ def _smallest_stiffness(goal: _Objective, values: np.ndarray, bounds: np.ndarray
     re-converged with the configured weight from there. The result is kept only if its fit is
     within ``1 + POLISH_LOSS`` of the start and its stiffness smaller.
     """
+    goal = solver.goal
     if goal.stiffness.size == 0:
         return values
     cost = goal.fit_cost(values)
@@ -795,10 +850,10 @@ def _smallest_stiffness(goal: _Objective, values: np.ndarray, bounds: np.ndarray
     configured = goal.regularisation
     goal.regularisation = math.sqrt(POLISH_SHARE * cost / stiffness)
     try:
-        polished = _least_squares(goal, values, bounds, parameters, k_ref, max_nfev)
+        polished = solver.converge(values)
     finally:
         goal.regularisation = configured
-    refit = _least_squares(goal, polished, bounds, parameters, k_ref, max_nfev)
+    refit = solver.converge(polished)
     smaller = float(refit[goal.stiffness] @ refit[goal.stiffness]) < stiffness
     if smaller and goal.fit_cost(refit) <= cost * (1.0 + POLISH_LOSS):
         return refit
@@ -822,12 +877,3 @@ def _minimise_peak(goal: _Objective, values: np.ndarray, bounds: np.ndarray) -> 
         if np.all(np.isfinite(found.x)):
             current = _inside(found.x * scale, bounds)
     return current
-
-
-def parameters_for(problem: DesignProblem, fields: Sequence[Parameter]) -> tuple[Parameter, ...]:
-    """Only the parameters ``fits_fast`` takes (checked, ParameterError otherwise)."""
-    if not fits_fast(problem.springs, fields):
-        bad = [item.key for item in fields if not fits_fast(problem.springs, [item])]
-        raise ParameterError(f'the assist fit cannot vary {", ".join(bad)} (it takes '
-                             f'stiffness and point coordinates of ZFL and linear springs)')
-    return tuple(fields)

@@ -52,8 +52,9 @@ import numpy.typing as npt
 
 from spring_balance_ros.bag.markers import MarkerSchedule
 from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
+from spring_balance_ros.bag.summary_statistics import finish_all, STATISTICS
 from spring_balance_ros.bag.writer import CsvWriter, OutputBag
-from spring_balance_ros.core.balance import BalanceModel, defined_or_nan, Evaluation
+from spring_balance_ros.core.balance import BalanceModel, Evaluation
 from spring_balance_ros.interface.cdr import decode_joint_states, encode_marker_array
 from spring_balance_ros.interface.markers import MarkerGeometry
 from spring_balance_ros.interface.outputs import attachments_payload, evaluation_messages
@@ -230,14 +231,8 @@ class _Totals:
         self.examples: dict[str, str] = {}
         self.start_log_ns: int | None = None
         self.end_log_ns: int | None = None
+        self.values = {statistic.field: statistic.start(joints) for statistic in STATISTICS}
         zeros = np.zeros(joints)
-        self.peak_abs_gravity = zeros.copy()
-        self.peak_abs_residual = zeros.copy()
-        self.sum_sq_residual = zeros.copy()
-        self.peak_counter_torque = zeros.copy()
-        self.sum_joint_efficiency = zeros.copy()
-        self.sum_system_efficiency = 0.0
-        self.min_system_efficiency = math.inf
         self.work_without = zeros.copy()
         self.work_with = zeros.copy()
         self.intervals_message = 0
@@ -262,20 +257,12 @@ class _Totals:
         count = velocity.shape[0]
         if count == 0:
             return
-        gravity = evaluation.gravity_torque
-        residual = evaluation.residual_torque
         self.evaluated += count
-        np.maximum(self.peak_abs_gravity, np.abs(gravity).max(axis=0), out=self.peak_abs_gravity)
-        np.maximum(self.peak_abs_residual, np.abs(residual).max(axis=0),
-                   out=self.peak_abs_residual)
-        self.sum_sq_residual += np.einsum('ij,ij->j', residual, residual)
-        np.maximum(self.peak_counter_torque, evaluation.counter_torque.max(axis=0),
-                   out=self.peak_counter_torque)
-        self.sum_joint_efficiency += evaluation.joint_efficiency.sum(axis=0)
-        self.sum_system_efficiency += float(evaluation.system_efficiency.sum())
-        self.min_system_efficiency = min(self.min_system_efficiency,
-                                         float(evaluation.system_efficiency.min()))
-        self._integrate(evaluation.positions, velocity, gravity, residual, stamp_ns, log_ns)
+        for statistic in STATISTICS:
+            self.values[statistic.field] = statistic.update(self.values[statistic.field],
+                                                            evaluation)
+        self._integrate(evaluation.positions, velocity, evaluation.gravity_torque,
+                        evaluation.residual_torque, stamp_ns, log_ns)
 
     def _integrate(self, q: npt.NDArray[np.float64], v: npt.NDArray[np.float64],
                    g: npt.NDArray[np.float64], r: npt.NDArray[np.float64],
@@ -326,13 +313,7 @@ class _Totals:
             salvaged=salvaged,
             start_log_ns=self.start_log_ns,
             end_log_ns=self.end_log_ns,
-            peak_abs_gravity=self.peak_abs_gravity,
-            peak_abs_residual=self.peak_abs_residual,
-            sum_sq_residual=self.sum_sq_residual,
-            peak_counter_torque=self.peak_counter_torque,
-            sum_joint_efficiency=self.sum_joint_efficiency,
-            sum_system_efficiency=self.sum_system_efficiency,
-            min_system_efficiency=self.min_system_efficiency,
+            **self.values,
             work_without_springs=self.work_without,
             work_with_springs=self.work_with,
             intervals_message_velocity=self.intervals_message,
@@ -668,17 +649,9 @@ class BagSummary:
                 return np.zeros(joints)
             return reduce(np.stack([getattr(item, name) for item in inputs]), axis=0)
 
-        def per_evaluated(values: npt.NDArray[np.float64] | float) -> Any:
-            return np.asarray(values) / evaluated if evaluated else np.full_like(
-                np.asarray(values, dtype=float), np.nan)
-
-        nothing = np.full(joints, np.nan)
         defined = (np.ones(joints, dtype=bool) if self.joint_efficiency_defined is None
                    else np.asarray(self.joint_efficiency_defined, dtype=bool))
-        peak_gravity = stack('peak_abs_gravity', np.max) if evaluated else nothing
-        peak_residual = stack('peak_abs_residual', np.max) if evaluated else nothing
-        peak_counter = stack('peak_counter_torque', np.max) if evaluated else nothing
-        rms = np.sqrt(per_evaluated(stack('sum_sq_residual', np.sum)))
+        finished = finish_all(inputs, joints, evaluated, defined)
         without = stack('work_without_springs', np.sum)
         with_springs = stack('work_with_springs', np.sum)
         total_without = float(without.sum())
@@ -717,18 +690,15 @@ class BagSummary:
             'complete': all(item.complete for item in inputs) and not self.failed,
             'warnings': warnings,
             'duration_s': sum(item.duration_s for item in inputs),
-            'peak_abs_gravity': peak_gravity.tolist(),
-            'peak_abs_residual': peak_residual.tolist(),
-            'rms_residual': rms.tolist(),
-            'peak_counter_torque': peak_counter.tolist(),
+            'peak_abs_gravity': finished['peak_abs_gravity'],
+            'peak_abs_residual': finished['peak_abs_residual'],
+            'rms_residual': finished['rms_residual'],
+            'peak_counter_torque': finished['peak_counter_torque'],
             'counter_torque_bound': np.asarray(self.counter_torque_bound).tolist(),
-            'mean_joint_efficiency': defined_or_nan(per_evaluated(
-                stack('sum_joint_efficiency', np.sum)), defined).tolist(),
+            'mean_joint_efficiency': finished['mean_joint_efficiency'],
             'joint_efficiency_defined': defined.tolist(),
-            'mean_system_efficiency': float(per_evaluated(
-                sum(item.sum_system_efficiency for item in inputs))),
-            'min_system_efficiency': (min(item.min_system_efficiency for item in inputs)
-                                      if evaluated else math.nan),
+            'mean_system_efficiency': finished['mean_system_efficiency'],
+            'min_system_efficiency': finished['min_system_efficiency'],
             'energy': {
                 'without_springs': total_without,
                 'with_springs': total_with,

@@ -21,6 +21,7 @@ import pytest
 
 from spring_balance_ros.bag.analysis import analyse_input, AnalysisOptions, merge_summaries
 from spring_balance_ros.bag.simulate import trajectory
+from spring_balance_ros.bag.summary_statistics import STATISTICS
 from spring_balance_ros.bag.writer import write_raw_bag
 from spring_balance_ros.core.workspace import workspace_ranges
 from spring_balance_ros.interface.cdr import encode_joint_states
@@ -144,3 +145,37 @@ def test_the_simulated_trajectory_stays_in_the_workspace(default_model, default_
     covered = (q.max(0) - q.min(0)) / (ranges[:, 1] - ranges[:, 0])
     assert np.all(covered > 0.9)
     np.testing.assert_allclose(np.gradient(q, t, axis=0)[1:-1], v[1:-1], atol=1e-3)
+
+
+def test_each_statistic_merges_two_halves_into_the_whole(default_model, default_config):
+    """Update, merge and finish of every declared statistic against numpy on all poses.
+
+    Two halves updated apart and merged give the value of one pass over both (exact sums and
+    maxima), and ``finish`` gives what numpy computes from the core's evaluation directly.
+    """
+    _, q, _, _ = ramp()
+    evaluation = default_model.evaluate_batch(q)
+    first, second = (default_model.evaluate_batch(part) for part in np.array_split(q, 2))
+    joints = len(default_model.joint_names)
+    defined = np.asarray(default_model.joint_efficiency_defined, dtype=bool)
+    expected = {
+        'peak_abs_gravity': np.abs(evaluation.gravity_torque).max(axis=0),
+        'peak_abs_residual': np.abs(evaluation.residual_torque).max(axis=0),
+        'rms_residual': np.sqrt((evaluation.residual_torque ** 2).mean(axis=0)),
+        'peak_counter_torque': evaluation.counter_torque.max(axis=0),
+        'mean_joint_efficiency': np.where(defined, evaluation.joint_efficiency.mean(axis=0),
+                                          np.nan),
+        'mean_system_efficiency': evaluation.system_efficiency.mean(),
+        'min_system_efficiency': evaluation.system_efficiency.min(),
+    }
+    assert {statistic.key for statistic in STATISTICS} == set(expected)
+    for statistic in STATISTICS:
+        halves = [statistic.update(statistic.start(joints), part) for part in (first, second)]
+        merged = statistic.merge(*halves)
+        whole = statistic.update(statistic.start(joints), evaluation)
+        np.testing.assert_allclose(merged, whole, rtol=1e-12, err_msg=statistic.field)
+        np.testing.assert_allclose(np.asarray(statistic.finish(merged, len(q), defined),
+                                              dtype=float),
+                                   expected[statistic.key], rtol=1e-12, err_msg=statistic.key)
+        nothing = statistic.finish(statistic.start(joints), 0, defined)
+        assert np.all(np.isnan(np.asarray(nothing, dtype=float))), statistic.key

@@ -40,7 +40,8 @@ two consecutive evaluated messages it is taken
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+import contextlib
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -426,8 +427,147 @@ def series_columns(joint_names: Sequence[str]) -> tuple[str, ...]:
 
 
 # --------------------------------------------------------------------------------------------
-# One input
+# One input: a pipeline (read, decode + merge, evaluate) feeding sinks, timed by one stopwatch
 # --------------------------------------------------------------------------------------------
+
+#: The phases of ``InputResult.timings``.
+PHASES: Final = ('read', 'decode', 'evaluate', 'totals', 'encode', 'write', 'csv')
+
+
+class _Stopwatch:
+    """Seconds spent per phase, summed over the chunks (``InputResult.timings``)."""
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(PHASES, 0.0)
+
+    @contextlib.contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        """Time the block as ``name``."""
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] += time.perf_counter() - started
+
+
+@dataclass(frozen=True, eq=False)
+class _Evaluated:
+    """One chunk's evaluated messages, as every sink receives them."""
+
+    evaluation: Evaluation
+    batch: Any  # the decoded JointStateBatch of the whole chunk
+    rows: npt.NDArray[np.intp]  # the batch rows that were evaluated
+    velocity: npt.NDArray[np.float64]
+    log_ns: npt.NDArray[np.int64]
+    sec: npt.NDArray[np.int64]
+    nanosec: npt.NDArray[np.int64]
+
+
+class _Sink:
+    """Where the evaluated messages go; ``add`` times itself on the stopwatch."""
+
+    def chunk(self, log_time: npt.NDArray[np.int64]) -> None:
+        """See a chunk of the topic's log times, evaluated or not."""
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        """Take one chunk's evaluated messages."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Finish (also after an error)."""
+
+
+class _TotalsSink(_Sink):
+    """The exact running totals (:class:`InputSummary`)."""
+
+    def __init__(self, joints: int) -> None:
+        self.totals = _Totals(joints)
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('totals'):
+            self.totals.add(item.evaluation, item.velocity, item.batch.stamp_ns[item.rows],
+                            item.log_ns)
+
+
+class _SeriesSink(_Sink):
+    """The decimated copy for the plots (:class:`Series`), time from the first evaluated."""
+
+    def __init__(self, joints: int, buckets: int) -> None:
+        self.buckets = _Buckets(len(SERIES_FIELDS) * joints + 1, buckets)
+        self.first_log: int | None = None
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('totals'):
+            if self.first_log is None:
+                self.first_log = int(item.log_ns[0])
+            evaluation = item.evaluation
+            self.buckets.add((item.log_ns - self.first_log) * _NS, np.column_stack(
+                [getattr(evaluation, name) for name in SERIES_FIELDS]
+                + [evaluation.system_efficiency]))
+
+
+class _CsvSink(_Sink):
+    """One CSV row per evaluated message (no header line)."""
+
+    def __init__(self, csv: TextIO, model: BalanceModel, index: int) -> None:
+        self.writer = CsvWriter(csv, model.joint_names, header=False,
+                                joint_efficiency_defined=model.joint_efficiency_defined)
+        self.index = index
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('csv'):
+            self.writer.write(self.index, item.log_ns, item.sec, item.nanosec, item.evaluation)
+
+
+class _BagSink(_Sink):
+    """The node's topics in a new bag, with ``springs`` markers at a log-time rate."""
+
+    def __init__(self, output: str | Path, model: BalanceModel,
+                 options: AnalysisOptions) -> None:
+        marking = options.markers_rate_hz > 0.0
+        self.out = OutputBag(output, namespace=options.namespace,
+                             attachments=attachments_payload(model.springs, cdr=True),
+                             springs=marking)
+        self.schedule = MarkerSchedule(options.markers_rate_hz if marking else 0.0)
+        self.model = model
+        self.workspace_deg = dict(options.workspace_deg)
+        self.geometry: MarkerGeometry | None = None
+
+    def chunk(self, log_time: npt.NDArray[np.int64]) -> None:
+        if len(log_time):
+            self.out.saw(int(log_time[0]))
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('encode'):
+            batch, rows = item.batch, item.rows
+            frames = {group.layout.frame_id for group in batch.groups}
+            frame_id: str | list[str] = (  # one str: encoded without a row loop
+                frames.pop() if len(frames) == 1 else batch.frame_id[rows].tolist())
+            messages = evaluation_messages(item.evaluation, item.sec, item.nanosec, frame_id)
+        with stopwatch.phase('write'):
+            self._write(item, messages)
+
+    def _write(self, item: _Evaluated, messages: Mapping[str, Any]) -> None:
+        """Write the outputs in time order: each marker after its message's outputs."""
+        log_ns, out = item.log_ns, self.out
+        start = 0
+        for row in self.schedule.pick(log_ns):
+            if self.geometry is None:
+                self.geometry = MarkerGeometry(self.model, self.workspace_deg)
+            out.write(log_ns[start:row + 1], {name: values[start:row + 1]
+                                              for name, values in messages.items()})
+            out.write_springs(int(log_ns[row]), encode_marker_array(
+                self.geometry.markers(item.evaluation.positions[row],
+                                      item.evaluation.spring_tension[row]),
+                int(item.sec[row]), int(item.nanosec[row])))
+            start = row + 1
+        if start == 0:
+            out.write(log_ns, messages)
+        elif start < len(log_ns):
+            out.write(log_ns[start:], {name: values[start:] for name, values in messages.items()})
+
+    def close(self) -> None:
+        self.out.close()
 
 
 def analyse_input(
@@ -474,108 +614,58 @@ def analyse_input(
         When ``output`` cannot be created.
     """
     options = options or AnalysisOptions()
-    timings = dict.fromkeys(('read', 'decode', 'evaluate', 'totals', 'encode', 'write', 'csv'),
-                            0.0)
-    clock = time.perf_counter
+    stopwatch = _Stopwatch()
     joints = model.joint_names
     with BagReader(path) as bag:
         bag.require_topic(options.topic)
         merger = StreamMerger(joints, max_entries=options.max_entries, held=dict(options.hold))
-        totals = _Totals(len(joints))
-        buckets = (_Buckets(len(SERIES_FIELDS) * len(joints) + 1, options.series_buckets)
-                   if options.series_buckets > 0 else None)
-        csv_writer = (CsvWriter(csv, joints, header=False,
-                                joint_efficiency_defined=model.joint_efficiency_defined)
-                      if csv is not None else None)
-        marking = output is not None and options.markers_rate_hz > 0.0
-        out = (OutputBag(output, namespace=options.namespace,
-                         attachments=attachments_payload(model.springs, cdr=True),
-                         springs=marking)
-               if output is not None else None)
-        schedule = MarkerSchedule(options.markers_rate_hz if marking else 0.0)
-        geometry: MarkerGeometry | None = None
-        first_log: int | None = None
+        totals = _TotalsSink(len(joints))
+        series = (_SeriesSink(len(joints), options.series_buckets)
+                  if options.series_buckets > 0 else None)
+        sinks: list[_Sink] = [totals, *([series] if series is not None else []),
+                              *([_CsvSink(csv, model, index)] if csv is not None else [])]
         try:
-            chunks = bag.chunks(options.topic, chunk_size=options.chunk_size)
-            while True:
-                started = clock()
-                chunk = next(chunks, None)
-                decoded_at = clock()
-                timings['read'] += decoded_at - started
-                if chunk is None:
-                    break
-                batch = decode_joint_states(chunk.data)
-                merged = merger.merge(batch)
-                evaluated_at = clock()
-                timings['decode'] += evaluated_at - decoded_at
-                totals.count(len(chunk), chunk.log_time, merged.skipped, merged.details)
-                if out is not None and len(chunk):
-                    out.saw(int(chunk.log_time[0]))
-                rows = merged.row
-                if rows.size:
-                    evaluation = model.evaluate_batch(merged.positions)
-                    encoded_at = clock()
-                    timings['evaluate'] += encoded_at - evaluated_at
-                    log_ns = chunk.log_time[rows]
-                    sec = batch.stamp_sec[rows]
-                    nanosec = batch.stamp_nanosec[rows]
-                    totals.add(evaluation, merged.velocity, batch.stamp_ns[rows], log_ns)
-                    if buckets is not None:
-                        if first_log is None:
-                            first_log = int(log_ns[0])
-                        buckets.add((log_ns - first_log) * _NS, np.column_stack(
-                            [getattr(evaluation, name) for name in SERIES_FIELDS]
-                            + [evaluation.system_efficiency]))
-                    totals_at = clock()
-                    timings['totals'] += totals_at - encoded_at
-                    encoded_at = totals_at
-                    if csv_writer is not None:
-                        started_csv = clock()
-                        csv_writer.write(index, log_ns, sec, nanosec, evaluation)
-                        csv_s = clock() - started_csv
-                        timings['csv'] += csv_s
-                        encoded_at += csv_s  # not counted as encoding below
-                    if out is not None:
-                        frames = {group.layout.frame_id for group in batch.groups}
-                        frame_id: str | list[str] = (  # one str: encoded without a row loop
-                            frames.pop() if len(frames) == 1 else batch.frame_id[rows].tolist())
-                        messages = evaluation_messages(evaluation, sec, nanosec, frame_id)
-                        written_at = clock()
-                        timings['encode'] += written_at - encoded_at
-                        marked = schedule.pick(log_ns)
-                        if not marked:
-                            out.write(log_ns, messages)
-                        else:  # time order: each marker after its message's outputs
-                            if geometry is None:
-                                geometry = MarkerGeometry(model, dict(options.workspace_deg))
-                            start = 0
-                            for row in marked:
-                                out.write(log_ns[start:row + 1], {
-                                    name: values[start:row + 1]
-                                    for name, values in messages.items()})
-                                out.write_springs(int(log_ns[row]), encode_marker_array(
-                                    geometry.markers(evaluation.positions[row],
-                                                     evaluation.spring_tension[row]),
-                                    int(sec[row]), int(nanosec[row])))
-                                start = row + 1
-                            if start < len(log_ns):
-                                out.write(log_ns[start:], {name: values[start:]
-                                                           for name, values in messages.items()})
-                        timings['write'] += clock() - written_at
-                    else:
-                        timings['encode'] += clock() - encoded_at
-                if progress is not None:
-                    progress(len(chunk))
+            if output is not None:
+                sinks.append(_BagSink(output, model, options))
+            _pipeline(bag.chunks(options.topic, chunk_size=options.chunk_size), model, merger,
+                      totals.totals, sinks, stopwatch, progress)
         finally:
-            if out is not None:
-                out.close()
-        problems = [*bag.notes, *bag.problems]
-        summary = totals.finish(path=str(path), storage=bag.info.storage, problems=problems,
-                                salvaged=bool(bag.info.salvaged),
-                                output=None if output is None else str(output),
-                                names_seen=tuple(merger.names_seen))
-    series = buckets.series(series_columns(joints)) if buckets is not None else None
-    return InputResult(summary=summary, series=series, timings=timings)
+            for sink in sinks:
+                sink.close()
+        summary = totals.totals.finish(
+            path=str(path), storage=bag.info.storage, problems=[*bag.notes, *bag.problems],
+            salvaged=bool(bag.info.salvaged), output=None if output is None else str(output),
+            names_seen=tuple(merger.names_seen))
+    return InputResult(
+        summary=summary, timings=stopwatch.seconds,
+        series=None if series is None else series.buckets.series(series_columns(joints)))
+
+
+def _pipeline(chunks: Iterator[Any], model: BalanceModel, merger: StreamMerger, totals: _Totals,
+              sinks: Sequence[_Sink], stopwatch: _Stopwatch, progress: Progress | None) -> None:
+    """Read, decode + merge and evaluate each chunk, then hand it to every sink."""
+    while True:
+        with stopwatch.phase('read'):
+            chunk = next(chunks, None)
+        if chunk is None:
+            return
+        with stopwatch.phase('decode'):
+            batch = decode_joint_states(chunk.data)
+            merged = merger.merge(batch)
+        totals.count(len(chunk), chunk.log_time, merged.skipped, merged.details)
+        for sink in sinks:
+            sink.chunk(chunk.log_time)
+        rows = merged.row
+        if rows.size:
+            with stopwatch.phase('evaluate'):
+                evaluation = model.evaluate_batch(merged.positions)
+            item = _Evaluated(evaluation=evaluation, batch=batch, rows=rows,
+                              velocity=merged.velocity, log_ns=chunk.log_time[rows],
+                              sec=batch.stamp_sec[rows], nanosec=batch.stamp_nanosec[rows])
+            for sink in sinks:
+                sink.add(item, stopwatch)
+        if progress is not None:
+            progress(len(chunk))
 
 
 # --------------------------------------------------------------------------------------------

@@ -23,6 +23,7 @@ Pinocchio's ``rnea`` and the spring torque against finite differences of the ene
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -31,6 +32,7 @@ import pytest
 
 from spring_balance_ros.core import load_config
 from spring_balance_ros.core.balance import Evaluation
+from spring_balance_ros.core.evaluation_layout import FIELD_WIDTH
 
 REPO = Path(__file__).resolve().parent.parent
 CONFIGS = ('config/default.yaml', 'config/jhuang2023_4link.yaml', 'config/arm7.yaml',
@@ -108,3 +110,21 @@ def test_only_the_bodies_the_springs_need_are_read():
     read = set(model._single_pose.bodies)  # noqa: SLF001 -- the plan is what is tested
     assert read <= (attachment_bodies | path_bodies) - {0}
     assert len(read) < robot.model.njoints - 1
+
+
+def test_the_layout_gives_every_field_its_shape(model):
+    """Both engines fill every Evaluation field, shaped as the layout says: n joints, S springs.
+
+    n and S come from the config (joint and spring names), not from the layout.
+    """
+    joints, springs = len(model.joint_names), len(model.spring_names)
+    width = {'joints': joints, 'springs': springs}
+    fields = [item.name for item in dataclasses.fields(Evaluation)
+              if item.name not in ('joint_names', 'spring_names')]
+    assert list(FIELD_WIDTH) == fields
+    q = np.full((3, joints), 0.2)
+    batch, single = model.evaluate_batch(q), model.evaluate(q[0])
+    for name in fields:
+        expected = (width[FIELD_WIDTH[name]],) if FIELD_WIDTH[name] else ()
+        assert getattr(batch, name).shape == (3, *expected) == model.layout.shape(name, 3), name
+        assert np.shape(getattr(single, name)) == expected, name

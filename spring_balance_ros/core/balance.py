@@ -42,7 +42,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from functools import cached_property
-from typing import Iterator, Mapping, NamedTuple, Sequence
+from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -50,6 +50,7 @@ import pinocchio as pin
 from spring_balance_ros.core.attachments import (
     PlanarGeometry, resolve_springs, ResolvedSpring, Spring)
 from spring_balance_ros.core.errors import AttachmentError, JointStateError
+from spring_balance_ros.core.evaluation_layout import EvaluationLayout, FIELD_WIDTH
 from spring_balance_ros.core.kinematics import dot, Frames, PosePolynomials, Scratch, triple
 from spring_balance_ros.core.robot import Payload, Robot
 from spring_balance_ros.core.single_pose import plan_single_pose, SinglePosePlan
@@ -110,10 +111,7 @@ class Evaluation:
     spring_tension: np.ndarray
     spring_energy: np.ndarray
 
-    ARRAY_FIELDS = (
-        'positions', 'gravity_torque', 'spring_torque', 'residual_torque', 'balancing_torque',
-        'internal_torque', 'counter_torque', 'joint_efficiency', 'system_efficiency',
-        'spring_efficiency', 'spring_length', 'spring_tension', 'spring_energy')
+    ARRAY_FIELDS = tuple(FIELD_WIDTH)
 
     def row(self, index: int) -> Evaluation:
         """One configuration of a batch."""
@@ -255,7 +253,7 @@ class BalanceModel:
         first = polynomials.term_count
         for vector in spring_vectors:
             polynomials.add(dot(vector, vector))
-        self._squared_length_terms = slice(first, polynomials.term_count)
+        squared_length = slice(first, polynomials.term_count)
 
         zfl = [isinstance(item.spring.law, ZeroFreeLength) for item in resolved]
         self._zfl_springs = np.flatnonzero(zfl)
@@ -270,17 +268,16 @@ class BalanceModel:
             else:
                 lever = polynomials.vector(distal[index] - origins[body])
                 polynomials.add(triple(axes[body], lever, spring_vectors[index], weight=weight))
-        self._moment_terms = slice(first, polynomials.term_count)
-        zfl_entries = sum(len(resolved[index].path) - 1 for index in self._zfl_springs)
+        zfl_count = sum(len(resolved[index].path) - 1 for index in self._zfl_springs)
+        zfl_moments = slice(first, first + zfl_count)
+        other_moments = slice(first + zfl_count, polynomials.term_count)
         scatter = np.zeros((robot.model.nv, len(entries)))
         for column, (_, body) in enumerate(entries):
             scatter[tree.velocity_index[body], column] = 1.0
         scatter = robot.mimic_matrix.T @ scatter  # generalised forces on the actuated joints
-        self._zfl_moment_scatter = scatter[:, :zfl_entries]
-        self._other_moment_scatter = scatter[:, zfl_entries:]
         position_of = {index: row for row, index in enumerate(self._other_springs)}
-        self._other_entry_spring = np.array(
-            [position_of[index] for index, _ in entries[zfl_entries:]], dtype=np.intp)
+        other_entry_spring = np.array(
+            [position_of[index] for index, _ in entries[zfl_count:]], dtype=np.intp)
 
         plan = self.plan
         points = origins + proximal + distal  # the point indices of SplitPlan
@@ -289,12 +286,19 @@ class BalanceModel:
         segments = [polynomials.vector(coefficients)
                     for coefficients in self._segment_coefficients]
         velocity_bodies = np.argsort(tree.velocity_index[1:]) + 1
-        self._pair_terms = add_pair_terms(
+        pair_terms = add_pair_terms(
             plan, polynomials, segments, [axes[int(body)] for body in velocity_bodies])
         self._polynomials = polynomials.compile()
         self._gravity_polynomials = tree.gravity_polynomials(
             robot.body_masses, robot.body_levers, robot.gravity)
-        self._prepare_split_sums()
+        pair_reduce, split_sums = self._prepare_split_sums()
+        self.layout = EvaluationLayout(
+            joints=len(self.joint_names), springs=count, squared_length=squared_length,
+            zfl_moments=zfl_moments, other_moments=other_moments, pair_torque=pair_terms.torque,
+            pseudo=pair_terms.pseudo, zfl_moment_scatter=scatter[:, :zfl_count],
+            other_moment_scatter=scatter[:, zfl_count:],
+            other_entry_spring=other_entry_spring, pair_reduce=pair_reduce,
+            split_sums=split_sums)
         self._efficiency_undefined = np.flatnonzero(
             [name not in plan.efficiency_class or not plan.efficiency_class[name].defined
              for name in self.spring_names])
@@ -305,12 +309,13 @@ class BalanceModel:
         self._zfl_stiffness = np.array(
             [resolved[index].spring.law.stiffness for index in self._zfl_springs])[:, None]
 
-    def _prepare_split_sums(self) -> None:
+    def _prepare_split_sums(self) -> tuple[np.ndarray | None, np.ndarray]:
         """Matrices summing the pair terms: per actuated joint, and per spring for e_S.
 
         A pair's torque on the actuated joints is G^T of its torque on the model joints (mimic),
         taken before magnitudes; then ``split_sums`` adds ground entries (rows 0..n-1) and
-        moving-moving ones (rows n..2n-1), and ``pseudo_sums`` gives X, M, x_s and y_s.
+        moving-moving ones (rows n..2n-1), and ``_magnitude_sums`` gives C, B, X, M, x_s, y_s.
+        Returns the layout's ``pair_reduce`` and ``split_sums``.
         """
         plan, joints = self.plan, len(self.joint_names)
         pairs, model_joints = plan.entries
@@ -322,11 +327,10 @@ class BalanceModel:
         for column, (pair, model_joint) in enumerate(zip(pairs, model_joints)):
             for joint in np.flatnonzero(mimic[model_joint]):
                 reduce[row_of[(pair, joint)], column] = mimic[model_joint, joint]
-        self._pair_reduce = None if np.array_equal(reduce, np.eye(pairs.size)) else reduce
+        pair_reduce = None if np.array_equal(reduce, np.eye(pairs.size)) else reduce
         split_sums = np.zeros((2 * joints, len(reduced)))
         for row, (pair, joint) in enumerate(reduced):
             split_sums[joint if plan.pair_ground[pair] else joints + joint, row] = 1.0
-        self._split_sums = split_sums
         # One matrix for every magnitude sum, on abs([pair torques; pseudo-stiffnesses]). Rows:
         # C_1..C_n; then the numerators of e_1..e_n, e_sys and e_S of each spring
         # (B_u + C_u / 2, X + M / 2, x_s); then their denominators (B_u + C_u, X + M, x_s + y_s),
@@ -352,6 +356,7 @@ class BalanceModel:
         self.split_torque_scale = torque_scale
         self._efficiency_floor = EFFICIENCY_ZERO_TOLERANCE * np.concatenate([
             np.full(joints, torque_scale), np.full(1 + springs, pseudo_scale)])[:, None]
+        return pair_reduce, split_sums
 
     def _split_scales(self) -> tuple[float, float]:
         """Sum over the pairs of k abs(w_t) abs(w_t'), and of it over r_t r_t' (constants).
@@ -452,51 +457,16 @@ class BalanceModel:
         if plan.third.size:
             products[plan.cubic_start:] *= forms.take(plan.third)
         linear = plan.linear @ products
-        length = np.sqrt(linear[plan.squared_length])
-        tension, energy = self._tension_and_energy(length)
-        spring_torque = linear[plan.zfl_torque]
-        if self._other_springs.size:
-            spring_torque = spring_torque + self._other_spring_torque(
-                tension, length, linear[plan.other_moments])
-        joints = len(self.joint_names)
-        signed = linear[plan.signed]
-        sums = self._magnitude_sums @ np.abs(linear[plan.pair_block])
-        efficiency = self._efficiencies(sums, self._single_floor)
-        return Evaluation(
-            joint_names=self.joint_names,
-            spring_names=self.spring_names,
-            positions=q,
-            gravity_torque=gravity,
-            spring_torque=spring_torque,
-            residual_torque=gravity - spring_torque,
-            balancing_torque=signed[:joints],
-            internal_torque=signed[joints:],
-            counter_torque=sums[:joints],
-            joint_efficiency=efficiency[:joints],
-            system_efficiency=efficiency[joints],
-            spring_efficiency=efficiency[joints + 1:],
-            spring_length=length,
-            spring_tension=tension,
-            spring_energy=energy,
-        )
+        springs = self._spring_side(
+            linear[plan.squared_length], linear[plan.zfl_torque], linear[plan.other_moments],
+            linear[plan.signed], np.abs(linear[plan.pair_block]), self._single_floor)
+        return self._assemble(q, gravity, springs)
 
     @cached_property
     def _single_pose(self) -> SinglePosePlan:
         """The folded linear steps of ``evaluate`` (built at its first call)."""
-        pair_terms = self._pair_terms
-        moments = self._moment_terms
-        zfl_entries = self._zfl_moment_scatter.shape[1]
-        return plan_single_pose(
-            self._polynomials, self.robot.tree.homogeneous_index,
-            squared_length_terms=self._squared_length_terms,
-            zfl_moment_terms=slice(moments.start, moments.start + zfl_entries),
-            zfl_moment_scatter=self._zfl_moment_scatter,
-            other_moment_terms=slice(moments.start + zfl_entries, moments.stop),
-            pair_torque_terms=pair_terms.torque,
-            pseudo_terms=pair_terms.pseudo,
-            pair_reduce=self._pair_reduce,
-            split_sums=self._split_sums,
-        )
+        return plan_single_pose(self._polynomials, self.robot.tree.homogeneous_index,
+                                self.layout)
 
     @cached_property
     def _single_floor(self) -> np.ndarray:
@@ -507,7 +477,7 @@ class BalanceModel:
     ) -> Evaluation:
         """Evaluate ``(N, n)`` configurations, ``chunk`` rows at a time."""
         batch = self._checked_batch(positions)
-        results = self._allocate(batch.shape[0])
+        results = self.layout.allocate(batch.shape[0])
         scratch = Scratch()
         for start in range(0, batch.shape[0], chunk):
             stop = min(start + chunk, batch.shape[0])
@@ -520,12 +490,12 @@ class BalanceModel:
         """Evaluate ``(N, n)`` configurations as a stream of chunk evaluations."""
         batch = self._checked_batch(positions)
         if batch.shape[0] == 0:
-            yield self._evaluation(self._allocate(0))
+            yield self._evaluation(self.layout.allocate(0))
             return
         scratch = Scratch()
         for start in range(0, batch.shape[0], chunk):
             rows = batch[start:start + chunk]
-            results = self._allocate(rows.shape[0])
+            results = self.layout.allocate(rows.shape[0])
             self._evaluate_chunk(rows, results, scratch)
             yield self._evaluation(results)
 
@@ -535,14 +505,6 @@ class BalanceModel:
             raise JointStateError(
                 f'expected an (N, {len(self.joint_names)}) array of positions, got {batch.shape}')
         return batch
-
-    def _allocate(self, count: int) -> dict[str, np.ndarray]:
-        """Empty result arrays for ``count`` configurations, by Evaluation field."""
-        joints, springs = len(self.joint_names), len(self.springs)
-        return {name: np.empty((count,) if name == 'system_efficiency' else
-                               (count, springs) if name.startswith('spring_') and
-                               name != 'spring_torque' else (count, joints))
-                for name in Evaluation.ARRAY_FIELDS}
 
     def _evaluation(self, results: Mapping[str, np.ndarray]) -> Evaluation:
         return Evaluation(joint_names=self.joint_names, spring_names=self.spring_names,
@@ -562,50 +524,76 @@ class BalanceModel:
         if robot.has_mimic:
             gravity = robot.mimic_matrix.T @ gravity
         springs = self._spring_columns(poses, scratch)
-        results['positions'][...] = q
-        results['gravity_torque'][...] = gravity.T
-        np.subtract(gravity.T, springs.spring_torque.T, out=results['residual_torque'])
-        results['system_efficiency'][...] = springs.system_efficiency[0]
-        for name, columns in springs._asdict().items():
-            if name != 'system_efficiency':
-                results[name][...] = columns.T
+        for name, columns in self._evaluation_arrays(q.T, gravity, springs).items():
+            results[name][...] = columns.T
 
-    def _spring_columns(self, poses: np.ndarray, scratch: Scratch | None = None) -> SpringColumns:
+    def _spring_columns(self, poses: np.ndarray, scratch: Scratch | None = None
+                        ) -> dict[str, np.ndarray]:
         """Everything the springs give, ``(quantities, N)``, for a pose stack."""
         terms = self._polynomials.evaluate(poses, scratch)
-        length = np.sqrt(terms[self._squared_length_terms])
-        tension, energy = self._tension_and_energy(length)
-        moments = terms[self._moment_terms]
-        zfl_entries = self._zfl_moment_scatter.shape[1]
-        spring_torque = self._zfl_moment_scatter @ moments[:zfl_entries]
-        if self._other_springs.size:
-            spring_torque += self._other_spring_torque(tension, length, moments[zfl_entries:])
-
-        pair_terms = self._pair_terms
-        if self._pair_reduce is None:  # torques and pseudo-stiffnesses are adjacent terms
-            pair_block = terms[pair_terms.torque.start:pair_terms.pseudo.stop]
-            pair_torque = terms[pair_terms.torque]
+        layout = self.layout
+        if layout.pair_reduce is None:  # torques and pseudo-stiffnesses are adjacent terms
+            pair_block = terms[layout.pair_torque.start:layout.pseudo.stop]
+            pair_torque = terms[layout.pair_torque]
         else:
-            pair_torque = self._pair_reduce @ terms[pair_terms.torque]
-            pair_block = np.concatenate((pair_torque, terms[pair_terms.pseudo]))
-        joints = len(self.joint_names)
-        signed = self._split_sums @ pair_torque
+            pair_torque = layout.pair_reduce @ terms[layout.pair_torque]
+            pair_block = np.concatenate((pair_torque, terms[layout.pseudo]))
         absolute = (np.abs(pair_block) if scratch is None else np.abs(
             pair_block, out=scratch.array(self, 'pair magnitude', pair_block.shape)))
-        sums = self._magnitude_sums @ absolute
-        efficiency = self._efficiencies(sums, self._efficiency_floor)
-        return SpringColumns(
-            spring_torque=spring_torque,
-            balancing_torque=signed[:joints],
-            internal_torque=signed[joints:],
-            counter_torque=sums[:joints],
-            joint_efficiency=efficiency[:joints],
-            system_efficiency=efficiency[joints:joints + 1],
-            spring_efficiency=efficiency[joints + 1:],
-            spring_length=length,
-            spring_tension=tension,
-            spring_energy=energy,
-        )
+        return self._spring_side(
+            terms[layout.squared_length], layout.zfl_moment_scatter @ terms[layout.zfl_moments],
+            terms[layout.other_moments], layout.split_sums @ pair_torque, absolute,
+            self._efficiency_floor)
+
+    def _spring_side(self, squared_length: np.ndarray, zfl_torque: np.ndarray,
+                     other_moments: np.ndarray, signed: np.ndarray, pair_magnitude: np.ndarray,
+                     floor: np.ndarray) -> dict[str, np.ndarray]:
+        """The spring side of an evaluation from the layout's maps, for either engine.
+
+        With l = sqrt(l^2), T and E from the laws: s = s_ZFL + the other springs' (T / l)
+        moments, [B; I] = ``signed``, and C_u and the efficiencies from the magnitude sums of
+        ``pair_magnitude`` = abs([tau_pair; pseudo-stiffnesses]). Arrays are quantity first,
+        ``(rows, N)`` for a batch or ``(rows,)`` for one configuration; by Evaluation field.
+        """
+        length = np.sqrt(squared_length)
+        tension, energy = self._tension_and_energy(length)
+        spring_torque = zfl_torque
+        if self._other_springs.size:
+            spring_torque = spring_torque + self._other_spring_torque(tension, length,
+                                                                      other_moments)
+        joints = self.layout.joints
+        sums = self._magnitude_sums @ pair_magnitude
+        efficiency = self._efficiencies(sums, floor)
+        return {
+            'spring_torque': spring_torque,
+            'balancing_torque': signed[:joints],
+            'internal_torque': signed[joints:],
+            'counter_torque': sums[:joints],
+            'joint_efficiency': efficiency[:joints],
+            'system_efficiency': efficiency[joints],
+            'spring_efficiency': efficiency[joints + 1:],
+            'spring_length': length,
+            'spring_tension': tension,
+            'spring_energy': energy,
+        }
+
+    @staticmethod
+    def _evaluation_arrays(positions: np.ndarray, gravity: np.ndarray,
+                           springs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """Every array field of an Evaluation, quantity first: r = g - s and the spring side.
+
+        Adds to ``springs`` (``_spring_side``) and returns it.
+        """
+        springs['positions'] = positions
+        springs['gravity_torque'] = gravity
+        springs['residual_torque'] = gravity - springs['spring_torque']
+        return springs
+
+    def _assemble(self, positions: np.ndarray, gravity: np.ndarray,
+                  springs: dict[str, np.ndarray]) -> Evaluation:
+        """The Evaluation of one configuration (``evaluate``)."""
+        return Evaluation(joint_names=self.joint_names, spring_names=self.spring_names,
+                          **self._evaluation_arrays(positions, gravity, springs))
 
     def _other_spring_torque(self, tension: np.ndarray, length: np.ndarray,
                              moments: np.ndarray) -> np.ndarray:
@@ -614,9 +602,9 @@ class BalanceModel:
         ``moments`` are those springs' entries (their -1 folded in), ``(E, N)`` or ``(E,)``
         like ``tension`` and ``length``.
         """
-        others = self._other_springs
+        others, layout = self._other_springs, self.layout
         per_length = tension[others] / np.maximum(length[others], _LENGTH_FLOOR)
-        return self._other_moment_scatter @ (moments * per_length[self._other_entry_spring])
+        return layout.other_moment_scatter @ (moments * per_length[layout.other_entry_spring])
 
     def _efficiencies(self, sums: np.ndarray, floor: np.ndarray) -> np.ndarray:
         """e_1..e_n, e_sys and e_S per spring from the magnitude sums (``_magnitude_sums``).
@@ -676,18 +664,3 @@ def defined_or_nan(values: np.ndarray, defined: np.ndarray) -> np.ndarray:
     empty CSV cell, no line in a plot (``BalanceModel.joint_efficiency_defined``).
     """
     return np.where(np.asarray(defined, dtype=bool), np.asarray(values, dtype=float), np.nan)
-
-
-class SpringColumns(NamedTuple):
-    """The spring side of an Evaluation, quantity first: ``(n, N)``, ``(S, N)``, ``(1, N)``."""
-
-    spring_torque: np.ndarray
-    balancing_torque: np.ndarray
-    internal_torque: np.ndarray
-    counter_torque: np.ndarray
-    joint_efficiency: np.ndarray
-    system_efficiency: np.ndarray
-    spring_efficiency: np.ndarray
-    spring_length: np.ndarray
-    spring_tension: np.ndarray
-    spring_energy: np.ndarray

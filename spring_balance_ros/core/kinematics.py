@@ -67,6 +67,8 @@ import pinocchio as pin
 
 POSE_SIZE = 12  # rows per moving body in the pose stack: R_b row-major (9), then o_b (3)
 ONE_ROW = 0  # the pose stack's constant row
+HOMOGENEOUS_ENTRIES = 4 * 4  # entries of a 4 x 4 placement (Pinocchio's ``homogeneous``)
+HOMOGENEOUS_ONE = HOMOGENEOUS_ENTRIES - 1  # its bottom-right 1, row-major
 GROUND_POSE = np.concatenate([np.eye(3).ravel(), np.zeros(3)])
 PARALLEL_TOLERANCE = 1e-12
 
@@ -357,12 +359,13 @@ class JointTree:
         per body; ``single_pose`` reads the pose rows it needs from them.
         """
         index = np.empty((self.pose_rows, 1), dtype=np.intp)
-        index[ONE_ROW] = 15  # the ground placement's bottom-right 1
+        index[ONE_ROW] = HOMOGENEOUS_ONE  # the ground placement's bottom-right 1
         for body in range(1, self.body_count):
-            for i in range(3):
+            first = HOMOGENEOUS_ENTRIES * body
+            for i in range(3):  # row i of [R_b o_b; 0 1] (row-major, 4 entries a row)
                 for j in range(3):
-                    index[pose_row(body, 3 * i + j)] = 16 * body + 4 * i + j
-                index[pose_row(body, 9 + i)] = 16 * body + 4 * i + 3
+                    index[pose_row(body, 3 * i + j)] = first + 4 * i + j
+                index[pose_row(body, 9 + i)] = first + 4 * i + 3
         return index
 
     @cached_property

@@ -38,7 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from spring_balance_ros.core.kinematics import CompiledPolynomials, ONE_ROW
+from spring_balance_ros.core.evaluation_layout import EvaluationLayout
+from spring_balance_ros.core.kinematics import (
+    CompiledPolynomials, HOMOGENEOUS_ENTRIES, HOMOGENEOUS_ONE, ONE_ROW)
 
 
 @dataclass(frozen=True, eq=False)
@@ -96,15 +98,7 @@ def term_sums(polynomials: CompiledPolynomials) -> np.ndarray:
 def plan_single_pose(
     polynomials: CompiledPolynomials,
     homogeneous_index: np.ndarray,
-    *,
-    squared_length_terms: slice,
-    zfl_moment_terms: slice,
-    zfl_moment_scatter: np.ndarray,
-    other_moment_terms: slice,
-    pair_torque_terms: slice,
-    pseudo_terms: slice,
-    pair_reduce: np.ndarray | None,
-    split_sums: np.ndarray,
+    layout: EvaluationLayout,
 ) -> SinglePosePlan:
     """Fold the evaluation's linear maps into one matrix (see the module docstring).
 
@@ -115,15 +109,8 @@ def plan_single_pose(
     homogeneous_index
         ``(pose_rows, 1)`` where each pose-stack row is in the stacked placements of every
         body (``JointTree.homogeneous_index``).
-    squared_length_terms, zfl_moment_terms, other_moment_terms, pair_torque_terms, pseudo_terms
-        Term ranges: l^2 per spring, ZFL moments (-k folded in), other moments, pair torques
-        on the model joints and pseudo-stiffnesses.
-    zfl_moment_scatter
-        ``(n, ZFL entries)`` the ZFL moments onto the actuated joints.
-    pair_reduce
-        The pair torques onto the actuated joints' entries (None: identity).
-    split_sums
-        ``(2n, reduced entries)`` the signed sums (balancing, then internal).
+    layout
+        The term ranges and linear maps of the evaluation (``EvaluationLayout``).
     """
     terms = term_sums(polynomials)
     term_count = terms.shape[0]
@@ -133,15 +120,15 @@ def plan_single_pose(
         chosen[np.arange(chosen.shape[0]), np.arange(rows.start, rows.stop)] = 1.0
         return chosen
 
-    pair_torque = select(pair_torque_terms)
-    if pair_reduce is not None:
-        pair_torque = pair_reduce @ pair_torque
+    pair_torque = select(layout.pair_torque)
+    if layout.pair_reduce is not None:
+        pair_torque = layout.pair_reduce @ pair_torque
     blocks = {
-        'squared_length': select(squared_length_terms),
-        'zfl_torque': zfl_moment_scatter @ select(zfl_moment_terms),
-        'other_moments': select(other_moment_terms),
-        'signed': split_sums @ pair_torque,
-        'pair_block': np.vstack([pair_torque, select(pseudo_terms)]),
+        'squared_length': select(layout.squared_length),
+        'zfl_torque': layout.zfl_moment_scatter @ select(layout.zfl_moments),
+        'other_moments': select(layout.other_moments),
+        'signed': layout.split_sums @ pair_torque,
+        'pair_block': np.vstack([pair_torque, select(layout.pseudo)]),
     }
     ranges, start = {}, 0
     for name, block in blocks.items():
@@ -159,12 +146,13 @@ def plan_single_pose(
     used = np.flatnonzero(np.any(forms != 0.0, axis=0))
     flat = homogeneous_index[:, 0]
     moving = [int(row) for row in used if row != ONE_ROW]
-    bodies = sorted({int(flat[row]) // 16 for row in moving}) or [0]
+    bodies = sorted({int(flat[row]) // HOMOGENEOUS_ENTRIES for row in moving}) or [0]
     slot_of = {body: slot for slot, body in enumerate(bodies)}
     rows = [ONE_ROW] + moving
-    placement_index = np.array(
-        [15] + [16 * slot_of[int(flat[row]) // 16] + int(flat[row]) % 16 for row in moving],
-        dtype=np.intp)  # the constant row: the first placement's bottom-right 1
+    placement_index = np.array(  # the constant row: the first placement's bottom-right 1
+        [HOMOGENEOUS_ONE] + [HOMOGENEOUS_ENTRIES * slot_of[int(flat[row]) // HOMOGENEOUS_ENTRIES]
+                             + int(flat[row]) % HOMOGENEOUS_ENTRIES for row in moving],
+        dtype=np.intp)
     return SinglePosePlan(
         bodies=tuple(bodies),
         placement_index=placement_index,

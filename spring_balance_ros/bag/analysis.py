@@ -744,8 +744,6 @@ class BagSummary:
         finished = finish_all(inputs, joints, evaluated, defined)
         without = stack('work_without_springs', np.sum)
         with_springs = stack('work_with_springs', np.sum)
-        total_without = float(without.sum())
-        total_with = float(with_springs.sum())
         skipped = {reason: sum(item.skipped.get(reason, 0) for item in inputs)
                    for reason in SKIP_REASONS}
         examples: dict[str, str] = {}
@@ -756,20 +754,7 @@ class BagSummary:
         warnings += [f'{item.path}: not analysed, failed twice on the cluster: {item.error}'
                      for item in self.failed]
         return {
-            'inputs': [
-                {
-                    'path': item.path,
-                    'storage': item.storage,
-                    'messages': item.messages,
-                    'evaluated': item.evaluated,
-                    'skipped': dict(item.skipped),
-                    'complete': item.complete,
-                    'problems': list(item.problems),
-                    'duration_s': item.duration_s,
-                    'output': item.output,
-                }
-                for item in inputs
-            ],
+            'inputs': [_input_dict(item) for item in inputs],
             'topic': self.topic,
             'config': self.config,
             'joints': list(self.joints),
@@ -789,21 +774,44 @@ class BagSummary:
             'joint_efficiency_defined': defined.tolist(),
             'mean_system_efficiency': finished['mean_system_efficiency'],
             'min_system_efficiency': finished['min_system_efficiency'],
-            'energy': {
-                'without_springs': total_without,
-                'with_springs': total_with,
-                'saved_fraction': (1.0 - total_with / total_without if total_without > 0.0
-                                   else math.nan),
-                'without_springs_per_joint': without.tolist(),
-                'with_springs_per_joint': with_springs.tolist(),
-                'velocity_source': {
-                    'message': sum(item.intervals_message_velocity for item in inputs),
-                    'differenced': sum(item.intervals_differenced for item in inputs),
-                },
-            },
+            'energy': _energy_dict(inputs, without, with_springs),
             'failed_inputs': [{'index': item.index, 'path': item.path, 'error': item.error}
                               for item in self.failed],
         }
+
+
+def _input_dict(item: InputSummary) -> dict[str, Any]:
+    """One input's entry of ``BagSummary.to_dict()['inputs']``."""
+    return {
+        'path': item.path,
+        'storage': item.storage,
+        'messages': item.messages,
+        'evaluated': item.evaluated,
+        'skipped': dict(item.skipped),
+        'complete': item.complete,
+        'problems': list(item.problems),
+        'duration_s': item.duration_s,
+        'output': item.output,
+    }
+
+
+def _energy_dict(inputs: Sequence[InputSummary], without: npt.NDArray[np.float64],
+                 with_springs: npt.NDArray[np.float64]) -> dict[str, Any]:
+    """``BagSummary.to_dict()['energy']`` from the per-joint work without and with springs."""
+    total_without = float(without.sum())
+    total_with = float(with_springs.sum())
+    return {
+        'without_springs': total_without,
+        'with_springs': total_with,
+        'saved_fraction': (1.0 - total_with / total_without if total_without > 0.0
+                           else math.nan),
+        'without_springs_per_joint': without.tolist(),
+        'with_springs_per_joint': with_springs.tolist(),
+        'velocity_source': {
+            'message': sum(item.intervals_message_velocity for item in inputs),
+            'differenced': sum(item.intervals_differenced for item in inputs),
+        },
+    }
 
 
 def merge_summaries(

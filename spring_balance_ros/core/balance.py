@@ -51,7 +51,8 @@ from spring_balance_ros.core.attachments import (
     PlanarGeometry, resolve_springs, ResolvedSpring, Spring)
 from spring_balance_ros.core.errors import AttachmentError, JointStateError
 from spring_balance_ros.core.evaluation_layout import EvaluationLayout, FIELD_WIDTH
-from spring_balance_ros.core.kinematics import dot, Frames, PosePolynomials, Scratch, triple
+from spring_balance_ros.core.kinematics import (
+    dot, Frames, PosePolynomials, Scratch, triple, Vector)
 from spring_balance_ros.core.robot import Payload, Robot
 from spring_balance_ros.core.single_pose import plan_single_pose, SinglePosePlan
 from spring_balance_ros.core.split import (
@@ -258,26 +259,9 @@ class BalanceModel:
         zfl = [isinstance(item.spring.law, ZeroFreeLength) for item in resolved]
         self._zfl_springs = np.flatnonzero(zfl)
         self._other_springs = np.flatnonzero(~np.array(zfl, dtype=bool))
-        entries = [(index, body) for group in (self._zfl_springs, self._other_springs)
-                   for index in group for body in resolved[index].path[1:]]
-        first = polynomials.term_count
-        for index, body in entries:
-            weight = -resolved[index].spring.law.stiffness if zfl[index] else -1.0
-            if tree.prismatic[body]:
-                polynomials.add(dot(axes[body], spring_vectors[index], weight=weight))
-            else:
-                lever = polynomials.vector(distal[index] - origins[body])
-                polynomials.add(triple(axes[body], lever, spring_vectors[index], weight=weight))
-        zfl_count = sum(len(resolved[index].path) - 1 for index in self._zfl_springs)
-        zfl_moments = slice(first, first + zfl_count)
-        other_moments = slice(first + zfl_count, polynomials.term_count)
-        scatter = np.zeros((robot.model.nv, len(entries)))
-        for column, (_, body) in enumerate(entries):
-            scatter[tree.velocity_index[body], column] = 1.0
-        scatter = robot.mimic_matrix.T @ scatter  # generalised forces on the actuated joints
-        position_of = {index: row for row, index in enumerate(self._other_springs)}
-        other_entry_spring = np.array(
-            [position_of[index] for index, _ in entries[zfl_count:]], dtype=np.intp)
+        zfl_moments, other_moments, scatter, other_entry_spring = self._add_moment_terms(
+            polynomials, axes, spring_vectors, origins, distal)
+        zfl_count = zfl_moments.stop - zfl_moments.start
 
         plan = self.plan
         points = origins + proximal + distal  # the point indices of SplitPlan
@@ -308,6 +292,40 @@ class BalanceModel:
         self._laws = tuple(item.spring.law for item in resolved)
         self._zfl_stiffness = np.array(
             [resolved[index].spring.law.stiffness for index in self._zfl_springs])[:, None]
+
+    def _add_moment_terms(self, polynomials: PosePolynomials, axes: Mapping[int, Vector],
+                          spring_vectors: Sequence[Vector], origins: Sequence[np.ndarray],
+                          distal: Sequence[np.ndarray]
+                          ) -> tuple[slice, slice, np.ndarray, np.ndarray]:
+        """Add the moment of every (spring, path joint) entry, ZFL springs' entries first.
+
+        z_u . ((D - o_u) x L) at a revolute joint, z_u . L at a prismatic one; -k folded into
+        the ZFL springs' terms, -1 into the others'. Returns the ZFL and other term ranges,
+        the ``(n, entries)`` scatter onto the actuated joints (through the mimic map) and the
+        position among the other springs of each other entry's spring.
+        """
+        robot, tree, resolved = self.robot, self.robot.tree, self.resolved
+        zfl = set(self._zfl_springs.tolist())
+        entries = [(index, body) for group in (self._zfl_springs, self._other_springs)
+                   for index in group for body in resolved[index].path[1:]]
+        first = polynomials.term_count
+        for index, body in entries:
+            weight = -resolved[index].spring.law.stiffness if index in zfl else -1.0
+            if tree.prismatic[body]:
+                polynomials.add(dot(axes[body], spring_vectors[index], weight=weight))
+            else:
+                lever = polynomials.vector(distal[index] - origins[body])
+                polynomials.add(triple(axes[body], lever, spring_vectors[index], weight=weight))
+        zfl_count = sum(len(resolved[index].path) - 1 for index in self._zfl_springs)
+        scatter = np.zeros((robot.model.nv, len(entries)))
+        for column, (_, body) in enumerate(entries):
+            scatter[tree.velocity_index[body], column] = 1.0
+        scatter = robot.mimic_matrix.T @ scatter  # generalised forces on the actuated joints
+        position_of = {index: row for row, index in enumerate(self._other_springs)}
+        other_entry_spring = np.array(
+            [position_of[index] for index, _ in entries[zfl_count:]], dtype=np.intp)
+        return (slice(first, first + zfl_count), slice(first + zfl_count, polynomials.term_count),
+                scatter, other_entry_spring)
 
     def _prepare_split_sums(self) -> tuple[np.ndarray | None, np.ndarray]:
         """Matrices summing the pair terms: per actuated joint, and per spring for e_S.

@@ -23,16 +23,17 @@ from typing import Any, Sequence
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import Point
+import numpy as np
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA, Float64
+from std_msgs.msg import ColorRGBA, Float64, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 from helpers import float32
 from spring_balance_ros.interface.markers import SpringMarkers
+from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
 from spring_balance_ros.node.graph import Echo, LocalGraph
-from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.node import SpringBalanceNode
 
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -49,6 +50,25 @@ def joint_state_message(names: Sequence[str], positions: Sequence[float], *,
     return message
 
 
+def joint_state_template(joint_names: Sequence[str]) -> JointState:
+    """A JointState with ``name`` set to the model joints and empty position and velocity."""
+    message = JointState()
+    message.name = list(joint_names)
+    return message
+
+
+def fill_joint_state(message: JointState, header: Header, values: np.ndarray) -> JointState:
+    """Put ``values`` into ``message.effort`` and ``header`` (copied from the input) on it."""
+    message.header = header
+    message.effort = array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return message
+
+
+def float64(value: float) -> Float64:
+    """A typed ``std_msgs/Float64`` (the node publishes its CDR bytes)."""
+    return Float64(data=float(value))
+
+
 def start_node(graph: Any, parameters: dict[str, Any] | None = None) -> Any:
     """A ``SpringBalanceNode`` with parameter overrides, spun by ``graph``."""
     overrides = [Parameter(name, value=value) for name, value in (parameters or {}).items()]
@@ -61,7 +81,8 @@ class Outputs:
     def __init__(self, graph: LocalGraph, *, qos: QoSProfile = RELIABLE) -> None:
         self.graph = graph
         self.torques: dict[str, Echo[JointState]] = {
-            field: graph.echo(JointState, f'/spring_balance/{field}') for field in TORQUE_FIELDS}
+            field: graph.echo(JointState, f'/spring_balance/{field}')
+            for field in JOINT_STATE_FIELDS}
         self.efficiency: Echo[Float64] = graph.echo(Float64, '/spring_balance/system_efficiency')
         self.diagnostics: Echo[DiagnosticArray] = graph.echo(DiagnosticArray, '/diagnostics')
         self.publisher = graph.helper.create_publisher(JointState, 'joint_states', qos)

@@ -45,6 +45,7 @@ from spring_balance_ros.interface.topics import (
 
 rclpy_serialization = pytest.importorskip('rclpy.serialization')
 node_messages = pytest.importorskip('spring_balance_ros.node.messages')
+node_helpers = pytest.importorskip('node_helpers')
 builtin_interfaces = pytest.importorskip('builtin_interfaces.msg')
 std_msgs = pytest.importorskip('std_msgs.msg')
 sensor_msgs = pytest.importorskip('sensor_msgs.msg')
@@ -59,14 +60,14 @@ def node_outputs(model, header, positions) -> dict[str, object]:
     """The rclpy messages the node publishes for one complete configuration."""
     evaluation = model.evaluate(positions)
     out = {}
-    for field in node_messages.TORQUE_FIELDS:
-        message = node_messages.fill_joint_state(
-            node_messages.joint_state_template(model.joint_names), header,
+    for field in JOINT_STATE_FIELDS:
+        message = node_helpers.fill_joint_state(
+            node_helpers.joint_state_template(model.joint_names), header,
             getattr(evaluation, field))
         # the node reuses its templates; keep a copy of what was published
         out[field] = rclpy_serialization.deserialize_message(
             rclpy_serialization.serialize_message(message), type(message))
-    out[node_messages.SYSTEM_EFFICIENCY_TOPIC] = node_messages.float64(
+    out[node_messages.SYSTEM_EFFICIENCY_TOPIC] = node_helpers.float64(
         evaluation.system_efficiency)
     return out
 
@@ -78,7 +79,6 @@ def as_rclpy(field: str, data: bytes) -> object:
 
 
 def test_the_topics_are_the_nodes():
-    assert tuple(node_messages.TORQUE_FIELDS) == JOINT_STATE_FIELDS
     assert node_messages.SYSTEM_EFFICIENCY_TOPIC == SYSTEM_EFFICIENCY
 
 

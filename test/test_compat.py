@@ -149,13 +149,13 @@ def node_stream(count: int) -> tuple[str, bool, list[tuple[Any, ...]]]:
 
     from node_helpers import joint_state_message
     from spring_balance_ros.node.graph import LocalGraph
-    from spring_balance_ros.node.messages import TORQUE_FIELDS
+    from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
 
     deep = QoSProfile(depth=count + 10, reliability=ReliabilityPolicy.RELIABLE)
     with LocalGraph(NODE_TEST_DOMAIN_ID, executor='lean', force_localhost=True) as graph:
         node = start_node(graph)
         echoes = [graph.echo(JointState, f'/spring_balance/{field}', deep)
-                  for field in TORQUE_FIELDS]
+                  for field in JOINT_STATE_FIELDS]
         efficiency = graph.echo(Float64, '/spring_balance/system_efficiency', deep)
         publisher = graph.helper.create_publisher(JointState, 'joint_states', deep)
         assert graph.spin_until(lambda: publisher.get_subscription_count() > 0)

@@ -43,8 +43,8 @@ from helpers import CONFIG_DIR
 from node_helpers import joint_state_message, rclpy_marker_array, start_node
 from spring_balance_ros.core import load_config
 from spring_balance_ros.interface.markers import LINE, MarkerGeometry, SPHERE, TEXT
+from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
 from spring_balance_ros.node.graph import Echo, LocalGraph
-from spring_balance_ros.node.messages import TORQUE_FIELDS
 
 TOLERANCE = 1e-9
 POSES = {
@@ -190,7 +190,7 @@ def test_monitor_rate_decimates_monitoring_but_not_the_effort_command(
                               'qos_overrides./joint_states.subscription.depth': 5000})
     deep = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)  # nothing overwritten
     torques = {field: graph.echo(JointState, f'/spring_balance/{field}', deep)
-               for field in TORQUE_FIELDS}
+               for field in JOINT_STATE_FIELDS}
     efficiency = graph.echo(Float64, '/spring_balance/system_efficiency', deep)
     commands = graph.echo(Float64MultiArray, '/spring_balance/effort_command', deep)
     publisher = graph.helper.create_publisher(JointState, 'joint_states', deep)

@@ -36,10 +36,10 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from helpers import NODE_TEST_DOMAIN_ID
 from node_helpers import joint_state_message, Outputs, RELIABLE, start_node
 from spring_balance_ros.core import load_config, Payload, springs_to_yaml
+from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
 from spring_balance_ros.node import _rclpy_compat
 from spring_balance_ros.node.executors import LeanExecutor
 from spring_balance_ros.node.graph import LocalGraph
-from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.node import default_config_path, LATCHED_QOS, SpringBalanceNode
 
 TOLERANCE = 1e-9
@@ -56,7 +56,7 @@ def reference_model() -> Any:
 def assert_outputs_match(outputs: Outputs, model: Any, q: np.ndarray,
                          message: JointState) -> None:
     evaluation = model.evaluate(q)
-    for field in TORQUE_FIELDS:
+    for field in JOINT_STATE_FIELDS:
         output = outputs.torques[field].last
         assert output is not None
         assert tuple(output.name) == JOINTS
@@ -95,7 +95,7 @@ def test_lean_executor_serves_a_stream_and_the_parameters_and_timer_beside_it(
         node = start_node(graph, {'diagnostics.period': 0.1})
         outputs = Outputs(graph, qos=DEEP)
         outputs.torques = {field: graph.echo(JointState, f'/spring_balance/{field}', DEEP)
-                           for field in TORQUE_FIELDS}  # a stream: histories that keep it all
+                           for field in JOINT_STATE_FIELDS}  # a stream: histories that keep it all
         outputs.efficiency = graph.echo(Float64, '/spring_balance/system_efficiency', DEEP)
         client = graph.helper.create_client(SetParameters, '/spring_balance/set_parameters')
         assert graph.spin_until(client.service_is_ready)

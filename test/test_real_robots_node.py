@@ -31,8 +31,8 @@ import yaml
 from helpers import REPO, THROUGH_AXIS
 from node_helpers import joint_state_message, Outputs, start_node
 from spring_balance_ros.core import load_config
+from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
 from spring_balance_ros.node.graph import LocalGraph
-from spring_balance_ros.node.messages import TORQUE_FIELDS
 from spring_balance_ros.node.parameters import parse_hold_joints
 
 PANDA = REPO / 'config' / 'examples' / 'panda.yaml'
@@ -61,7 +61,7 @@ def send_arm(outputs: Outputs, rng: np.random.Generator, *, finger: float | None
 
 def assert_equal_to_core(outputs: Outputs, model: Any, q: np.ndarray, message: Any) -> None:
     evaluation = model.evaluate(q)
-    for field in TORQUE_FIELDS:
+    for field in JOINT_STATE_FIELDS:
         output = outputs.torques[field].last
         assert tuple(output.name) == model.joint_names
         assert output.header.stamp == message.header.stamp

@@ -43,6 +43,7 @@ import uuid
 
 from spring_balance_ros.bag.analysis import FailedInput
 from spring_balance_ros.core.errors import SpringBalanceError
+from spring_balance_ros.core.validation import one_line
 
 if TYPE_CHECKING:
     from spring_balance_ros.bag.analysis import AnalysisOptions, InputResult
@@ -127,8 +128,9 @@ def _client(spec: SchedulerSpec) -> Iterator[Any]:
             yield client
 
 
-def _one_line(error: BaseException) -> str:
-    text = ' '.join(str(error).split())
+def _error_line(error: BaseException) -> str:
+    """The exception's type and text, on one line (``FailedInput.error``)."""
+    text = one_line(str(error))
     return f'{type(error).__name__}: {text}' if text else type(error).__name__
 
 
@@ -183,7 +185,7 @@ def analyse_on_cluster(
             index = order[future.key]
             error = future.exception()
             if error is not None:
-                results[index] = FailedInput(index, paths[index], _one_line(error))
+                results[index] = FailedInput(index, paths[index], _error_line(error))
                 continue
             result = future.result()
             results[index] = result

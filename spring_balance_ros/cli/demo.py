@@ -151,7 +151,8 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     from spring_balance_ros.core import ConfigError, load_config
     from spring_balance_ros.core.workspace import workspace_ranges
     from spring_balance_ros.node.graph import LocalGraph, use_localhost_discovery
-    from spring_balance_ros.node.messages import SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS
+    from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
+    from spring_balance_ros.node.messages import SYSTEM_EFFICIENCY_TOPIC
     from spring_balance_ros.node.node import (
         default_config_path, LATCHED_QOS, NODE_NAME, SpringBalanceNode)
 
@@ -172,7 +173,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         ranges = workspace_ranges(model, config.workspace_deg, hold=config.hold)
         prefix = node.get_fully_qualified_name()
         echoes: dict[str, Any] = {field: graph.echo(JointState, f'{prefix}/{field}')
-                                  for field in TORQUE_FIELDS}
+                                  for field in JOINT_STATE_FIELDS}
         echoes['system_efficiency'] = graph.echo(Float64,
                                                  f'{prefix}/{SYSTEM_EFFICIENCY_TOPIC}')
         echoes['_positions'] = None

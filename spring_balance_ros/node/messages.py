@@ -20,7 +20,6 @@ CDR bytes (``interface.cdr.JointStateEffortEncoder``, the encoder the bag tool w
 every publish and costs about twice as much as publishing bytes. The JointState bytes of one
 evaluation share everything but ``effort``: the header and the names are encoded once per
 message (the names once per model and ``frame_id``).
-``fill_joint_state`` and ``float64`` build the same messages typed, for tools and tests.
 """
 
 from __future__ import annotations
@@ -32,37 +31,15 @@ from typing import Sequence
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64, Float64MultiArray, Header, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
 from spring_balance_ros.core import Spring
 from spring_balance_ros.interface.cdr import CDR_LITTLE_ENDIAN
 from spring_balance_ros.interface.outputs import attachments_payload
-from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS, SYSTEM_EFFICIENCY
+from spring_balance_ros.interface.topics import SYSTEM_EFFICIENCY
 from spring_balance_ros.node.diagnostics import BalanceReport
 
-#: Evaluation field published on each ``~/<topic>`` (the topic is named like the field); the
-#: bag tool writes the same topics.
-TORQUE_FIELDS = JOINT_STATE_FIELDS
 SYSTEM_EFFICIENCY_TOPIC = SYSTEM_EFFICIENCY
-
-
-def joint_state_template(joint_names: Sequence[str]) -> JointState:
-    """A JointState with ``name`` set to the model joints and empty position and velocity."""
-    message = JointState()
-    message.name = list(joint_names)
-    return message
-
-
-def fill_joint_state(message: JointState, header: Header, values: np.ndarray) -> JointState:
-    """Put ``values`` into ``message.effort`` and ``header`` (copied from the input) on it."""
-    message.header = header
-    message.effort = array('d', np.ascontiguousarray(values, dtype=np.float64).tobytes())
-    return message
-
-
-def float64(value: float) -> Float64:
-    return Float64(data=float(value))
 
 
 _DOUBLE = struct.Struct('<d')

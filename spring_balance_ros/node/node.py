@@ -44,6 +44,7 @@ from visualization_msgs.msg import MarkerArray
 from spring_balance_ros import resources
 from spring_balance_ros.core import BalanceConfig, BalanceModel, ConfigError, load_config, Payload
 from spring_balance_ros.interface.markers import SPRINGS
+from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
 from spring_balance_ros.node import parameters as params
 from spring_balance_ros.node.diagnostics import BalanceReport, BalanceStatistics
 from spring_balance_ros.node.effort_guard import EffortCommandGuard
@@ -51,7 +52,7 @@ from spring_balance_ros.node.fast_path import JointStateSource
 from spring_balance_ros.node.input_loss import InputLossEstimator
 from spring_balance_ros.node.joint_state_pipeline import JointStatePipeline
 from spring_balance_ros.node.messages import (
-    attachments_string, diagnostic_array, SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
+    attachments_string, diagnostic_array, SYSTEM_EFFICIENCY_TOPIC)
 from spring_balance_ros.node.model_change import (
     DescriptionRejected, ParameterRejected, plan_change)
 from spring_balance_ros.node.model_in_use import ModelInUse
@@ -136,7 +137,8 @@ class SpringBalanceNode(Node):
 
     def _start_outputs(self, settings: params.NodeSettings) -> None:
         self._monitoring = MonitoringSender(
-            [(self._output_publisher(JointState, f'~/{field}'), field) for field in TORQUE_FIELDS],
+            [(self._output_publisher(JointState, f'~/{field}'), field)
+             for field in JOINT_STATE_FIELDS],
             self._output_publisher(Float64, f'~/{SYSTEM_EFFICIENCY_TOPIC}'))
         self._effort_guard, self._stale_timer = None, None
         if settings.effort_command_enabled:

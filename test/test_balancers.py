@@ -27,8 +27,8 @@ import pytest
 
 from spring_balance_ros.balancers import (
     ADIABATIC_AIR, angle_grid, BalancerError, constant_force_balancer, ConstantForce,
-    CrossMechanism, design_pivot, force_variation, ideal_linear_balancer, linear_balancer,
-    LinearSpring, parallelogram_angles, PivotGeometry, pneumatic_balancer, PneumaticSpring,
+    CrossMechanism, design_pivot, force_variation, ideal_linear_balancer, Linear,
+    linear_balancer, parallelogram_angles, PivotGeometry, pneumatic_balancer, PneumaticSpring,
     SpringChoice, StructureI, StructureII, TABLE_1)
 from spring_balance_ros.core import springs
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
@@ -188,7 +188,7 @@ def test_torque_is_minus_the_derivative_of_spring_energy(name):
 
 @pytest.mark.parametrize('law', [
     ConstantForce(force=-40.0),
-    LinearSpring(stiffness=900.0, free_length=0.3, preload=12.0),
+    Linear(stiffness=900.0, free_length=0.3, preload=12.0),
     PneumaticSpring(area=1e-3, aux_volume=2e-4, charge_pressure=3e5, reference_length=0.5,
                     acts='push'),
     PneumaticSpring(area=1e-3, aux_volume=2e-4, charge_pressure=3e5, reference_length=0.5,
@@ -215,7 +215,7 @@ def test_pneumatic_law_keeps_p_v_to_the_n_constant():
 def test_the_balancers_laws_are_the_cores():
     """One model of each law: the balancers build the core's laws (docs/conventions.md)."""
     assert ConstantForce is springs.ConstantForce
-    assert LinearSpring is springs.Linear
+    assert Linear is springs.Linear
     law = PneumaticSpring(area=1e-3, aux_volume=2e-4, charge_pressure=3e5, reference_length=0.5)
     assert law == springs.Pneumatic(area=1e-3, aux_volume=2e-4, charge_pressure=3e5,
                                     reference_length=0.5, acts='pull')

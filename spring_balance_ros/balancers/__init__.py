@@ -52,13 +52,13 @@ from spring_balance_ros.balancers.pivot import (
 from spring_balance_ros.balancers.pneumatic import (
     force_variation, PneumaticSizing, size_pneumatic, size_pneumatic_for_pivot)
 from spring_balance_ros.balancers.spring_laws import (
-    ADIABATIC_AIR, ConstantForce, ISOTHERMAL, LinearSpring, PneumaticSpring, SpringLaw)
+    ADIABATIC_AIR, ConstantForce, ISOTHERMAL, Linear, PneumaticSpring, SpringLaw)
 from spring_balance_ros.balancers.structures import (
     ArmParameters, CrossMechanism, StructureI, StructureII, TABLE_1)
 
 __all__ = [
     'ADIABATIC_AIR', 'ArmParameters', 'BalancerError', 'ConstantForce', 'CrossMechanism',
-    'ISOTHERMAL', 'LINK1_RANGE_DEG', 'LinearSpring', 'PHI_RANGE_DEG', 'PivotBalancer',
+    'ISOTHERMAL', 'Linear', 'LINK1_RANGE_DEG', 'PHI_RANGE_DEG', 'PivotBalancer',
     'PivotEvaluation', 'PivotGeometry', 'PivotOptimum', 'PneumaticSizing', 'PneumaticSpring',
     'SPRING_KINDS', 'SpringChoice', 'SpringLaw', 'StructureI', 'StructureII', 'TABLE_1',
     'angle_grid', 'constant_force_balancer', 'design_pivot', 'force_variation',

@@ -21,7 +21,7 @@ spring's two points; tension positive when the spring pulls) are those of
 
 ``ConstantForce``
     The core's :class:`~spring_balance_ros.core.springs.ConstantForce`, ``T = F``.
-``LinearSpring``
+``Linear``
     The core's :class:`~spring_balance_ros.core.springs.Linear`, ``T = F0 + k (L - L0)``
     (the paper's eq. 13 with ``L0`` its a10 and ``F0`` its F1F0).
 :func:`PneumaticSpring`
@@ -42,7 +42,7 @@ from spring_balance_ros.balancers.errors import BalancerError, check_finite
 from spring_balance_ros.core.springs import ConstantForce, Linear, Pneumatic, SpringLaw
 
 __all__ = [
-    'ADIABATIC_AIR', 'ConstantForce', 'ISOTHERMAL', 'LinearSpring', 'MAX_POLYTROPIC_INDEX',
+    'ADIABATIC_AIR', 'ConstantForce', 'ISOTHERMAL', 'Linear', 'MAX_POLYTROPIC_INDEX',
     'PneumaticSpring', 'SpringLaw', 'check_polytropic_index', 'checked_tension',
 ]
 
@@ -52,9 +52,6 @@ ADIABATIC_AIR = 1.4
 """Polytropic index of a fast (adiabatic) stroke of air or nitrogen."""
 MAX_POLYTROPIC_INDEX = 5.0 / 3.0
 """The largest polytropic index of a gas (adiabatic, monatomic)."""
-
-LinearSpring = Linear
-"""The core's linear law under the balancers' name."""
 
 
 def check_polytropic_index(value: object) -> float:

@@ -325,9 +325,5 @@ def parse_bound(text: str) -> tuple[str, tuple[float, float]]:
     return key.strip(), pair
 
 
-def is_zero_free_length(spring: Spring) -> bool:
-    return isinstance(spring.law, ZeroFreeLength)
-
-
 def has_stiffness(spring: Spring) -> bool:
     return isinstance(spring.law, (ZeroFreeLength, Linear))

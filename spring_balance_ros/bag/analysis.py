@@ -40,7 +40,8 @@ two consecutive evaluated messages it is taken
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+import contextlib
 from dataclasses import dataclass, field
 import math
 from pathlib import Path
@@ -52,8 +53,9 @@ import numpy.typing as npt
 
 from spring_balance_ros.bag.markers import MarkerSchedule
 from spring_balance_ros.bag.reader import BagReader, DEFAULT_CHUNK_SIZE
+from spring_balance_ros.bag.summary_statistics import finish_all, STATISTICS
 from spring_balance_ros.bag.writer import CsvWriter, OutputBag
-from spring_balance_ros.core.balance import BalanceModel, defined_or_nan, Evaluation
+from spring_balance_ros.core.balance import BalanceModel, Evaluation
 from spring_balance_ros.interface.cdr import decode_joint_states, encode_marker_array
 from spring_balance_ros.interface.markers import MarkerGeometry
 from spring_balance_ros.interface.outputs import attachments_payload, evaluation_messages
@@ -230,14 +232,8 @@ class _Totals:
         self.examples: dict[str, str] = {}
         self.start_log_ns: int | None = None
         self.end_log_ns: int | None = None
+        self.values = {statistic.field: statistic.start(joints) for statistic in STATISTICS}
         zeros = np.zeros(joints)
-        self.peak_abs_gravity = zeros.copy()
-        self.peak_abs_residual = zeros.copy()
-        self.sum_sq_residual = zeros.copy()
-        self.peak_counter_torque = zeros.copy()
-        self.sum_joint_efficiency = zeros.copy()
-        self.sum_system_efficiency = 0.0
-        self.min_system_efficiency = math.inf
         self.work_without = zeros.copy()
         self.work_with = zeros.copy()
         self.intervals_message = 0
@@ -262,20 +258,12 @@ class _Totals:
         count = velocity.shape[0]
         if count == 0:
             return
-        gravity = evaluation.gravity_torque
-        residual = evaluation.residual_torque
         self.evaluated += count
-        np.maximum(self.peak_abs_gravity, np.abs(gravity).max(axis=0), out=self.peak_abs_gravity)
-        np.maximum(self.peak_abs_residual, np.abs(residual).max(axis=0),
-                   out=self.peak_abs_residual)
-        self.sum_sq_residual += np.einsum('ij,ij->j', residual, residual)
-        np.maximum(self.peak_counter_torque, evaluation.counter_torque.max(axis=0),
-                   out=self.peak_counter_torque)
-        self.sum_joint_efficiency += evaluation.joint_efficiency.sum(axis=0)
-        self.sum_system_efficiency += float(evaluation.system_efficiency.sum())
-        self.min_system_efficiency = min(self.min_system_efficiency,
-                                         float(evaluation.system_efficiency.min()))
-        self._integrate(evaluation.positions, velocity, gravity, residual, stamp_ns, log_ns)
+        for statistic in STATISTICS:
+            self.values[statistic.field] = statistic.update(self.values[statistic.field],
+                                                            evaluation)
+        self._integrate(evaluation.positions, velocity, evaluation.gravity_torque,
+                        evaluation.residual_torque, stamp_ns, log_ns)
 
     def _integrate(self, q: npt.NDArray[np.float64], v: npt.NDArray[np.float64],
                    g: npt.NDArray[np.float64], r: npt.NDArray[np.float64],
@@ -326,13 +314,7 @@ class _Totals:
             salvaged=salvaged,
             start_log_ns=self.start_log_ns,
             end_log_ns=self.end_log_ns,
-            peak_abs_gravity=self.peak_abs_gravity,
-            peak_abs_residual=self.peak_abs_residual,
-            sum_sq_residual=self.sum_sq_residual,
-            peak_counter_torque=self.peak_counter_torque,
-            sum_joint_efficiency=self.sum_joint_efficiency,
-            sum_system_efficiency=self.sum_system_efficiency,
-            min_system_efficiency=self.min_system_efficiency,
+            **self.values,
             work_without_springs=self.work_without,
             work_with_springs=self.work_with,
             intervals_message_velocity=self.intervals_message,
@@ -445,8 +427,147 @@ def series_columns(joint_names: Sequence[str]) -> tuple[str, ...]:
 
 
 # --------------------------------------------------------------------------------------------
-# One input
+# One input: a pipeline (read, decode + merge, evaluate) feeding sinks, timed by one stopwatch
 # --------------------------------------------------------------------------------------------
+
+#: The phases of ``InputResult.timings``.
+PHASES: Final = ('read', 'decode', 'evaluate', 'totals', 'encode', 'write', 'csv')
+
+
+class _Stopwatch:
+    """Seconds spent per phase, summed over the chunks (``InputResult.timings``)."""
+
+    def __init__(self) -> None:
+        self.seconds = dict.fromkeys(PHASES, 0.0)
+
+    @contextlib.contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        """Time the block as ``name``."""
+        started = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] += time.perf_counter() - started
+
+
+@dataclass(frozen=True, eq=False)
+class _Evaluated:
+    """One chunk's evaluated messages, as every sink receives them."""
+
+    evaluation: Evaluation
+    batch: Any  # the decoded JointStateBatch of the whole chunk
+    rows: npt.NDArray[np.intp]  # the batch rows that were evaluated
+    velocity: npt.NDArray[np.float64]
+    log_ns: npt.NDArray[np.int64]
+    sec: npt.NDArray[np.int64]
+    nanosec: npt.NDArray[np.int64]
+
+
+class _Sink:
+    """Where the evaluated messages go; ``add`` times itself on the stopwatch."""
+
+    def chunk(self, log_time: npt.NDArray[np.int64]) -> None:
+        """See a chunk of the topic's log times, evaluated or not."""
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        """Take one chunk's evaluated messages."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Finish (also after an error)."""
+
+
+class _TotalsSink(_Sink):
+    """The exact running totals (:class:`InputSummary`)."""
+
+    def __init__(self, joints: int) -> None:
+        self.totals = _Totals(joints)
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('totals'):
+            self.totals.add(item.evaluation, item.velocity, item.batch.stamp_ns[item.rows],
+                            item.log_ns)
+
+
+class _SeriesSink(_Sink):
+    """The decimated copy for the plots (:class:`Series`), time from the first evaluated."""
+
+    def __init__(self, joints: int, buckets: int) -> None:
+        self.buckets = _Buckets(len(SERIES_FIELDS) * joints + 1, buckets)
+        self.first_log: int | None = None
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('totals'):
+            if self.first_log is None:
+                self.first_log = int(item.log_ns[0])
+            evaluation = item.evaluation
+            self.buckets.add((item.log_ns - self.first_log) * _NS, np.column_stack(
+                [getattr(evaluation, name) for name in SERIES_FIELDS]
+                + [evaluation.system_efficiency]))
+
+
+class _CsvSink(_Sink):
+    """One CSV row per evaluated message (no header line)."""
+
+    def __init__(self, csv: TextIO, model: BalanceModel, index: int) -> None:
+        self.writer = CsvWriter(csv, model.joint_names, header=False,
+                                joint_efficiency_defined=model.joint_efficiency_defined)
+        self.index = index
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('csv'):
+            self.writer.write(self.index, item.log_ns, item.sec, item.nanosec, item.evaluation)
+
+
+class _BagSink(_Sink):
+    """The node's topics in a new bag, with ``springs`` markers at a log-time rate."""
+
+    def __init__(self, output: str | Path, model: BalanceModel,
+                 options: AnalysisOptions) -> None:
+        marking = options.markers_rate_hz > 0.0
+        self.out = OutputBag(output, namespace=options.namespace,
+                             attachments=attachments_payload(model.springs, cdr=True),
+                             springs=marking)
+        self.schedule = MarkerSchedule(options.markers_rate_hz if marking else 0.0)
+        self.model = model
+        self.workspace_deg = dict(options.workspace_deg)
+        self.geometry: MarkerGeometry | None = None
+
+    def chunk(self, log_time: npt.NDArray[np.int64]) -> None:
+        if len(log_time):
+            self.out.saw(int(log_time[0]))
+
+    def add(self, item: _Evaluated, stopwatch: _Stopwatch) -> None:
+        with stopwatch.phase('encode'):
+            batch, rows = item.batch, item.rows
+            frames = {group.layout.frame_id for group in batch.groups}
+            frame_id: str | list[str] = (  # one str: encoded without a row loop
+                frames.pop() if len(frames) == 1 else batch.frame_id[rows].tolist())
+            messages = evaluation_messages(item.evaluation, item.sec, item.nanosec, frame_id)
+        with stopwatch.phase('write'):
+            self._write(item, messages)
+
+    def _write(self, item: _Evaluated, messages: Mapping[str, Any]) -> None:
+        """Write the outputs in time order: each marker after its message's outputs."""
+        log_ns, out = item.log_ns, self.out
+        start = 0
+        for row in self.schedule.pick(log_ns):
+            if self.geometry is None:
+                self.geometry = MarkerGeometry(self.model, self.workspace_deg)
+            out.write(log_ns[start:row + 1], {name: values[start:row + 1]
+                                              for name, values in messages.items()})
+            out.write_springs(int(log_ns[row]), encode_marker_array(
+                self.geometry.markers(item.evaluation.positions[row],
+                                      item.evaluation.spring_tension[row]),
+                int(item.sec[row]), int(item.nanosec[row])))
+            start = row + 1
+        if start == 0:
+            out.write(log_ns, messages)
+        elif start < len(log_ns):
+            out.write(log_ns[start:], {name: values[start:] for name, values in messages.items()})
+
+    def close(self) -> None:
+        self.out.close()
 
 
 def analyse_input(
@@ -493,112 +614,63 @@ def analyse_input(
         When ``output`` cannot be created.
     """
     options = options or AnalysisOptions()
-    timings = dict.fromkeys(('read', 'decode', 'evaluate', 'totals', 'encode', 'write', 'csv'),
-                            0.0)
-    clock = time.perf_counter
+    stopwatch = _Stopwatch()
     joints = model.joint_names
     with BagReader(path) as bag:
         bag.require_topic(options.topic)
         merger = StreamMerger(joints, max_entries=options.max_entries, held=dict(options.hold))
-        totals = _Totals(len(joints))
-        buckets = (_Buckets(len(SERIES_FIELDS) * len(joints) + 1, options.series_buckets)
-                   if options.series_buckets > 0 else None)
-        csv_writer = (CsvWriter(csv, joints, header=False,
-                                joint_efficiency_defined=model.joint_efficiency_defined)
-                      if csv is not None else None)
-        marking = output is not None and options.markers_rate_hz > 0.0
-        out = (OutputBag(output, namespace=options.namespace,
-                         attachments=attachments_payload(model.springs, cdr=True),
-                         springs=marking)
-               if output is not None else None)
-        schedule = MarkerSchedule(options.markers_rate_hz if marking else 0.0)
-        geometry: MarkerGeometry | None = None
-        first_log: int | None = None
+        totals = _TotalsSink(len(joints))
+        series = (_SeriesSink(len(joints), options.series_buckets)
+                  if options.series_buckets > 0 else None)
+        sinks: list[_Sink] = [totals, *([series] if series is not None else []),
+                              *([_CsvSink(csv, model, index)] if csv is not None else [])]
         try:
-            chunks = bag.chunks(options.topic, chunk_size=options.chunk_size)
-            while True:
-                started = clock()
-                chunk = next(chunks, None)
-                decoded_at = clock()
-                timings['read'] += decoded_at - started
-                if chunk is None:
-                    break
-                batch = decode_joint_states(chunk.data)
-                merged = merger.merge(batch)
-                evaluated_at = clock()
-                timings['decode'] += evaluated_at - decoded_at
-                totals.count(len(chunk), chunk.log_time, merged.skipped, merged.details)
-                if out is not None and len(chunk):
-                    out.saw(int(chunk.log_time[0]))
-                rows = merged.row
-                if rows.size:
-                    evaluation = model.evaluate_batch(merged.positions)
-                    encoded_at = clock()
-                    timings['evaluate'] += encoded_at - evaluated_at
-                    log_ns = chunk.log_time[rows]
-                    sec = batch.stamp_sec[rows]
-                    nanosec = batch.stamp_nanosec[rows]
-                    totals.add(evaluation, merged.velocity, batch.stamp_ns[rows], log_ns)
-                    if buckets is not None:
-                        if first_log is None:
-                            first_log = int(log_ns[0])
-                        buckets.add((log_ns - first_log) * _NS, np.column_stack(
-                            [getattr(evaluation, name) for name in SERIES_FIELDS]
-                            + [evaluation.system_efficiency]))
-                    totals_at = clock()
-                    timings['totals'] += totals_at - encoded_at
-                    encoded_at = totals_at
-                    if csv_writer is not None:
-                        started_csv = clock()
-                        csv_writer.write(index, log_ns, sec, nanosec, evaluation)
-                        csv_s = clock() - started_csv
-                        timings['csv'] += csv_s
-                        encoded_at += csv_s  # not counted as encoding below
-                    if out is not None:
-                        frames = {group.layout.frame_id for group in batch.groups}
-                        frame_id: str | list[str] = (  # one str: encoded without a row loop
-                            frames.pop() if len(frames) == 1 else batch.frame_id[rows].tolist())
-                        messages = evaluation_messages(evaluation, sec, nanosec, frame_id)
-                        written_at = clock()
-                        timings['encode'] += written_at - encoded_at
-                        marked = schedule.pick(log_ns)
-                        if not marked:
-                            out.write(log_ns, messages)
-                        else:  # time order: each marker after its message's outputs
-                            if geometry is None:
-                                geometry = MarkerGeometry(model, dict(options.workspace_deg))
-                            start = 0
-                            for row in marked:
-                                out.write(log_ns[start:row + 1], {
-                                    name: values[start:row + 1]
-                                    for name, values in messages.items()})
-                                out.write_springs(int(log_ns[row]), encode_marker_array(
-                                    geometry.markers(evaluation.positions[row],
-                                                     evaluation.spring_tension[row]),
-                                    int(sec[row]), int(nanosec[row])))
-                                start = row + 1
-                            if start < len(log_ns):
-                                out.write(log_ns[start:], {name: values[start:]
-                                                           for name, values in messages.items()})
-                        timings['write'] += clock() - written_at
-                    else:
-                        timings['encode'] += clock() - encoded_at
-                if progress is not None:
-                    progress(len(chunk))
+            if output is not None:
+                sinks.append(_BagSink(output, model, options))
+            _pipeline(bag.chunks(options.topic, chunk_size=options.chunk_size), model, merger,
+                      totals.totals, sinks, stopwatch, progress)
         finally:
-            if out is not None:
-                out.close()
+            for sink in sinks:
+                sink.close()
         problems = [*bag.notes, *bag.problems]
-        malformed = totals.skipped.get(MALFORMED_CDR, 0)
+        malformed = totals.totals.skipped.get(MALFORMED_CDR, 0)
         if malformed:  # bytes that do not decode: damage (or another writer's bug), not data
             problems.append(f'{path}: {malformed} messages on {options.topic} are not valid '
                             f'CDR JointStates and were skipped; the recording may be damaged')
-        summary = totals.finish(path=str(path), storage=bag.info.storage, problems=problems,
-                                salvaged=bool(bag.info.salvaged),
-                                output=None if output is None else str(output),
-                                names_seen=tuple(merger.names_seen))
-    series = buckets.series(series_columns(joints)) if buckets is not None else None
-    return InputResult(summary=summary, series=series, timings=timings)
+        summary = totals.totals.finish(
+            path=str(path), storage=bag.info.storage, problems=problems,
+            salvaged=bool(bag.info.salvaged), output=None if output is None else str(output),
+            names_seen=tuple(merger.names_seen))
+    return InputResult(
+        summary=summary, timings=stopwatch.seconds,
+        series=None if series is None else series.buckets.series(series_columns(joints)))
+
+
+def _pipeline(chunks: Iterator[Any], model: BalanceModel, merger: StreamMerger, totals: _Totals,
+              sinks: Sequence[_Sink], stopwatch: _Stopwatch, progress: Progress | None) -> None:
+    """Read, decode + merge and evaluate each chunk, then hand it to every sink."""
+    while True:
+        with stopwatch.phase('read'):
+            chunk = next(chunks, None)
+        if chunk is None:
+            return
+        with stopwatch.phase('decode'):
+            batch = decode_joint_states(chunk.data)
+            merged = merger.merge(batch)
+        totals.count(len(chunk), chunk.log_time, merged.skipped, merged.details)
+        for sink in sinks:
+            sink.chunk(chunk.log_time)
+        rows = merged.row
+        if rows.size:
+            with stopwatch.phase('evaluate'):
+                evaluation = model.evaluate_batch(merged.positions)
+            item = _Evaluated(evaluation=evaluation, batch=batch, rows=rows,
+                              velocity=merged.velocity, log_ns=chunk.log_time[rows],
+                              sec=batch.stamp_sec[rows], nanosec=batch.stamp_nanosec[rows])
+            for sink in sinks:
+                sink.add(item, stopwatch)
+        if progress is not None:
+            progress(len(chunk))
 
 
 # --------------------------------------------------------------------------------------------
@@ -672,21 +744,11 @@ class BagSummary:
                 return np.zeros(joints)
             return reduce(np.stack([getattr(item, name) for item in inputs]), axis=0)
 
-        def per_evaluated(values: npt.NDArray[np.float64] | float) -> Any:
-            return np.asarray(values) / evaluated if evaluated else np.full_like(
-                np.asarray(values, dtype=float), np.nan)
-
-        nothing = np.full(joints, np.nan)
         defined = (np.ones(joints, dtype=bool) if self.joint_efficiency_defined is None
                    else np.asarray(self.joint_efficiency_defined, dtype=bool))
-        peak_gravity = stack('peak_abs_gravity', np.max) if evaluated else nothing
-        peak_residual = stack('peak_abs_residual', np.max) if evaluated else nothing
-        peak_counter = stack('peak_counter_torque', np.max) if evaluated else nothing
-        rms = np.sqrt(per_evaluated(stack('sum_sq_residual', np.sum)))
+        finished = finish_all(inputs, joints, evaluated, defined)
         without = stack('work_without_springs', np.sum)
         with_springs = stack('work_with_springs', np.sum)
-        total_without = float(without.sum())
-        total_with = float(with_springs.sum())
         skipped = {reason: sum(item.skipped.get(reason, 0) for item in inputs)
                    for reason in SKIP_REASONS}
         examples: dict[str, str] = {}
@@ -697,20 +759,7 @@ class BagSummary:
         warnings += [f'{item.path}: not analysed, failed twice on the cluster: {item.error}'
                      for item in self.failed]
         return {
-            'inputs': [
-                {
-                    'path': item.path,
-                    'storage': item.storage,
-                    'messages': item.messages,
-                    'evaluated': item.evaluated,
-                    'skipped': dict(item.skipped),
-                    'complete': item.complete,
-                    'problems': list(item.problems),
-                    'duration_s': item.duration_s,
-                    'output': item.output,
-                }
-                for item in inputs
-            ],
+            'inputs': [_input_dict(item) for item in inputs],
             'topic': self.topic,
             'config': self.config,
             'joints': list(self.joints),
@@ -721,33 +770,53 @@ class BagSummary:
             'complete': all(item.complete for item in inputs) and not self.failed,
             'warnings': warnings,
             'duration_s': sum(item.duration_s for item in inputs),
-            'peak_abs_gravity': peak_gravity.tolist(),
-            'peak_abs_residual': peak_residual.tolist(),
-            'rms_residual': rms.tolist(),
-            'peak_counter_torque': peak_counter.tolist(),
+            'peak_abs_gravity': finished['peak_abs_gravity'],
+            'peak_abs_residual': finished['peak_abs_residual'],
+            'rms_residual': finished['rms_residual'],
+            'peak_counter_torque': finished['peak_counter_torque'],
             'counter_torque_bound': np.asarray(self.counter_torque_bound).tolist(),
-            'mean_joint_efficiency': defined_or_nan(per_evaluated(
-                stack('sum_joint_efficiency', np.sum)), defined).tolist(),
+            'mean_joint_efficiency': finished['mean_joint_efficiency'],
             'joint_efficiency_defined': defined.tolist(),
-            'mean_system_efficiency': float(per_evaluated(
-                sum(item.sum_system_efficiency for item in inputs))),
-            'min_system_efficiency': (min(item.min_system_efficiency for item in inputs)
-                                      if evaluated else math.nan),
-            'energy': {
-                'without_springs': total_without,
-                'with_springs': total_with,
-                'saved_fraction': (1.0 - total_with / total_without if total_without > 0.0
-                                   else math.nan),
-                'without_springs_per_joint': without.tolist(),
-                'with_springs_per_joint': with_springs.tolist(),
-                'velocity_source': {
-                    'message': sum(item.intervals_message_velocity for item in inputs),
-                    'differenced': sum(item.intervals_differenced for item in inputs),
-                },
-            },
+            'mean_system_efficiency': finished['mean_system_efficiency'],
+            'min_system_efficiency': finished['min_system_efficiency'],
+            'energy': _energy_dict(inputs, without, with_springs),
             'failed_inputs': [{'index': item.index, 'path': item.path, 'error': item.error}
                               for item in self.failed],
         }
+
+
+def _input_dict(item: InputSummary) -> dict[str, Any]:
+    """One input's entry of ``BagSummary.to_dict()['inputs']``."""
+    return {
+        'path': item.path,
+        'storage': item.storage,
+        'messages': item.messages,
+        'evaluated': item.evaluated,
+        'skipped': dict(item.skipped),
+        'complete': item.complete,
+        'problems': list(item.problems),
+        'duration_s': item.duration_s,
+        'output': item.output,
+    }
+
+
+def _energy_dict(inputs: Sequence[InputSummary], without: npt.NDArray[np.float64],
+                 with_springs: npt.NDArray[np.float64]) -> dict[str, Any]:
+    """``BagSummary.to_dict()['energy']`` from the per-joint work without and with springs."""
+    total_without = float(without.sum())
+    total_with = float(with_springs.sum())
+    return {
+        'without_springs': total_without,
+        'with_springs': total_with,
+        'saved_fraction': (1.0 - total_with / total_without if total_without > 0.0
+                           else math.nan),
+        'without_springs_per_joint': without.tolist(),
+        'with_springs_per_joint': with_springs.tolist(),
+        'velocity_source': {
+            'message': sum(item.intervals_message_velocity for item in inputs),
+            'differenced': sum(item.intervals_differenced for item in inputs),
+        },
+    }
 
 
 def merge_summaries(

@@ -420,9 +420,5 @@ def parse_bound(text: str) -> tuple[str, tuple[float, float]]:
     return key.strip(), (float(sides[0]), float(sides[1]))
 
 
-def is_zero_free_length(spring: Spring) -> bool:
-    return isinstance(spring.law, ZeroFreeLength)
-
-
 def has_stiffness(spring: Spring) -> bool:
     return isinstance(spring.law, (ZeroFreeLength, Linear))

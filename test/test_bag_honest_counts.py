@@ -23,10 +23,12 @@ layout (https://mcap.dev/spec), parsed here independently of the reader.
 from __future__ import annotations
 
 from binascii import crc32
+from pathlib import Path
 import re
 import shutil
 import sqlite3
 import struct
+import tempfile
 
 from hypothesis import given, HealthCheck, settings, strategies as st
 import pytest
@@ -89,6 +91,11 @@ def copy(recordings, storage, tmp_path):
     return target
 
 
+def fresh(tmp_path):
+    """A new folder for one hypothesis example (examples repeat, and may share a name)."""
+    return Path(tempfile.mkdtemp(dir=tmp_path))
+
+
 def storage_file(folder):
     (file,) = [path for path in folder.iterdir() if path.suffix in ('.mcap', '.db3')]
     return file
@@ -123,7 +130,7 @@ def test_a_flipped_byte_is_a_warning_or_changes_nothing(recordings, tmp_path, wh
 
     Never a changed value reported complete (the issue: CRC 0 let a flip through silently).
     """
-    folder = copy(recordings, 'mcap', tmp_path / f'{where}_{mask}')
+    folder = copy(recordings, 'mcap', fresh(tmp_path))
     file = storage_file(folder)
     content = bytearray(file.read_bytes())
     pos = 8 + int(where * (len(content) - 16))  # not the magic at either end
@@ -193,7 +200,7 @@ def test_a_wrong_message_count_is_a_warning(recordings, tmp_path, storage, count
 @SETTINGS
 @given(rows=st.lists(st.integers(1, 201), min_size=1, max_size=25))
 def test_repeated_sqlite_rows_are_a_warning(recordings, tmp_path, rows):
-    folder = copy(recordings, 'sqlite3', tmp_path / f'{len(rows)}_{sum(rows)}')
+    folder = copy(recordings, 'sqlite3', fresh(tmp_path))
     database = sqlite3.connect(storage_file(folder))
     with database:
         for row in rows:

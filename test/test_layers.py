@@ -267,25 +267,39 @@ def test_an_import_cycle_is_seen():
     assert import_cycles(graph) == [[imported, importer]]
 
 
-#: Longest function of the node's modules, in lines (its signature and docstring included).
-NODE_FUNCTION_LINES = 80
+#: Longest function of the package, in lines (its signature and docstring included).
+FUNCTION_LINES = 80
+#: The comment, on the line above a longer function's ``def`` (or its first decorator), that
+#: says why it is longer.
+LONG_FUNCTION_NOTE = '# longer than 80 lines:'
 
 
 def long_functions(source: str, limit: int) -> list[str]:
-    """``'name: N lines'`` for every function of ``source`` longer than ``limit`` lines."""
-    return [f'{node.name}: {node.end_lineno - node.lineno + 1} lines'
-            for node in ast.walk(ast.parse(source))
-            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
-            and node.end_lineno - node.lineno + 1 > limit]
+    """``'name: N lines'`` for every function of ``source`` longer than ``limit`` lines.
+
+    A function whose line above says why (``LONG_FUNCTION_NOTE``) is not listed.
+    """
+    lines = source.splitlines()
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        length = node.end_lineno - node.lineno + 1
+        first = min([node.lineno] + [decorator.lineno for decorator in node.decorator_list])
+        noted = first >= 2 and lines[first - 2].strip().startswith(LONG_FUNCTION_NOTE)
+        if length > limit and not noted:
+            found.append(f'{node.name}: {length} lines')
+    return found
 
 
-def test_no_function_of_the_node_is_longer_than_80_lines():
+def test_no_function_is_longer_than_80_lines_unless_a_comment_says_why():
     problems = [f'{module}: {problem}' for module, path in source_modules()
-                if part_of(module) == 'node'
-                for problem in long_functions(path.read_text(), NODE_FUNCTION_LINES)]
+                for problem in long_functions(path.read_text(), FUNCTION_LINES)]
     assert problems == []
-    long_one = 'def f():\n' + '    x = 1\n' * NODE_FUNCTION_LINES
-    assert long_functions(long_one, NODE_FUNCTION_LINES) == [f'f: {NODE_FUNCTION_LINES + 1} lines']
+    long_one = 'def f():\n' + '    x = 1\n' * FUNCTION_LINES
+    assert long_functions(long_one, FUNCTION_LINES) == [f'f: {FUNCTION_LINES + 1} lines']
+    assert long_functions(f'{LONG_FUNCTION_NOTE} why\n' + long_one, FUNCTION_LINES) == []
+    assert long_functions('# another comment\n' + long_one, FUNCTION_LINES) != []
 
 
 # -- at run time: what importing really loads ------------------------------------------------

@@ -453,7 +453,7 @@ def design_space(source: BalanceConfig | BalanceModel | DesignProblem, *,
                        all_bounds[len(vary_parameters):])
 
 
-# longer than 80 lines: the docstring documents each of its 16 options; the body is 38
+# longer than 80 lines: the docstring documents each of its 16 options; the body is 38 lines
 def optimise(
     source: BalanceConfig | BalanceModel | DesignProblem,
     *,

@@ -50,7 +50,7 @@ from spring_balance_ros.cli.bag_identify import (
 from spring_balance_ros.cli.common import format_table, InputError
 from spring_balance_ros.cli.output_paths import (
     add_force_option, config_inputs, Outputs, recording_inputs)
-from spring_balance_ros.cli.progress import ProgressBar
+from spring_balance_ros.cli.progress import CountingProgress
 from spring_balance_ros.core.config import BalanceConfig, load_config
 from spring_balance_ros.interface.stream_merger import DEFAULT_MAX_ENTRIES
 from spring_balance_ros.interface.topics import (
@@ -259,20 +259,12 @@ def _analyse(args: argparse.Namespace, inputs: list[str], infos: list[Any],
                             for name, (low, high) in loaded.workspace_deg.items()))
     counts = [info.message_count for info in infos]
     total = sum(count for count in counts if count is not None)
-    bar = ProgressBar('bag')
-    done = 0
-
-    def progress(count: int) -> None:
-        nonlocal done
-        done += count
-        if total:
-            bar(min(done, total), total)
+    progress = CountingProgress('bag', total)
 
     summary, results = analyse_inputs(inputs, source, options=options, outputs=bags,
                                       csv=csv, jobs=args.jobs, scheduler=scheduler,
                                       progress=progress)
-    if total and done < total:
-        bar(total, total)
+    progress.finish()
     if summary.messages and not summary.evaluated:
         raise InputError(_nothing_evaluated(summary, source, inputs, list(loaded.hold)))
     result = summary.to_dict()

@@ -30,7 +30,7 @@ from spring_balance_ros.bag.identify import (
 from spring_balance_ros.bag.identify_plot import plot_identification, PLOT_NAME
 from spring_balance_ros.bag.reader import BagReader
 from spring_balance_ros.cli.output_paths import Outputs
-from spring_balance_ros.cli.progress import ProgressBar
+from spring_balance_ros.cli.progress import CountingProgress
 from spring_balance_ros.core.balance import BalanceModel
 
 IDENTIFY_NAMES = (PLOT_NAME, CSV_NAME)
@@ -49,18 +49,10 @@ def identify_into(path: str, model: BalanceModel, link: str, *, topic: str, out:
     with BagReader(path) as bag:
         expected = bag.expected_count(topic)
     total = expected[0] if expected else 0
-    bar = ProgressBar('identify')
-    done = 0
-
-    def progress(count: int) -> None:
-        nonlocal done
-        done += count
-        if total:
-            bar(min(done, total), total)
+    progress = CountingProgress('identify', total)
 
     identification = identify_recording(path, model, link, topic=topic, progress=progress)
-    if total:
-        bar(total, total)
+    progress.finish()
     summary = identification.summary()
     files: dict[str, Any] = {'csv': None, 'plot': None, 'report_csv': None,
                              'payload_estimates_in_out': 0}

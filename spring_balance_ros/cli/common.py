@@ -17,7 +17,10 @@
 from __future__ import annotations
 
 import math
+import os
 from typing import Any, Sequence
+
+import numpy as np
 
 from spring_balance_ros.core.errors import SpringBalanceError
 from spring_balance_ros.core.validation import quantity_error, short_repr, strict_number
@@ -53,6 +56,38 @@ def check_option(value: float, *, option: str, kind: str) -> float:
 
 
 #: Significant digits of a number in a text table (JSON keeps full precision).
+def joint_positions(text: str, model: Any, *, deg: bool) -> np.ndarray:
+    """``--at`` in joint units (radians / metres; degrees converted for revolute joints)."""
+    q = np.array(parse_numbers(text, option='--at', count=len(model.joint_names)))
+    for value in q:
+        check_option(value, option='--at', kind='workspace')
+    if deg:
+        revolute = np.array([joint.kind != 'prismatic' for joint in model.robot.actuated_joints])
+        q = np.where(revolute, np.radians(q), q)
+    return q
+
+
+#: The ROS domain of ``demo`` and ``sim`` when ``ROS_DOMAIN_ID`` is not set.
+DEFAULT_DOMAIN_ID = 42
+#: The largest ROS domain id rmw accepts.
+MAX_DOMAIN_ID = 232
+
+
+def domain_id() -> int:
+    """``ROS_DOMAIN_ID`` from the environment, else ``DEFAULT_DOMAIN_ID`` (exported then)."""
+    text = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    if not text:
+        os.environ['ROS_DOMAIN_ID'] = str(DEFAULT_DOMAIN_ID)
+        return DEFAULT_DOMAIN_ID
+    try:
+        value = int(text)
+    except ValueError:
+        raise InputError(f'ROS_DOMAIN_ID must be an integer, got {text!r}') from None
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        raise InputError(f'ROS_DOMAIN_ID must be within 0..{MAX_DOMAIN_ID}, got {value}')
+    return value
+
+
 TABLE_DIGITS = 5
 
 

@@ -35,12 +35,11 @@ import sys
 import time
 from typing import Any, Sequence, TextIO
 
-from spring_balance_ros.cli.common import InputError
+from spring_balance_ros.cli.common import domain_id, InputError
 from spring_balance_ros.core.validation import strict_number
 
 DEFAULT_DURATION_S = 10.0
 DEFAULT_RATE_HZ = 100.0
-DEFAULT_DOMAIN_ID = 42
 REFRESH_PERIOD_S = 0.25
 DRAIN_S = 0.5
 STARTUP_TIMEOUT_S = 5.0
@@ -76,22 +75,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="config file (default: the package's config/default.yaml)")
     parser.add_argument('--no-live', action='store_true',
                         help='do not show the live table on stderr')
-
-
-def _domain_id() -> int:
-    """``ROS_DOMAIN_ID`` from the environment, else the demo's default (and export it)."""
-    from spring_balance_ros.core import ConfigError
-    text = os.environ.get('ROS_DOMAIN_ID', '').strip()
-    if not text:
-        os.environ['ROS_DOMAIN_ID'] = str(DEFAULT_DOMAIN_ID)
-        return DEFAULT_DOMAIN_ID
-    try:
-        value = int(text)
-    except ValueError:
-        raise ConfigError(f'ROS_DOMAIN_ID must be an integer, got {text!r}') from None
-    if not 0 <= value <= 232:
-        raise ConfigError(f'ROS_DOMAIN_ID must be within 0..232, got {value}')
-    return value
 
 
 class _LiveTable:
@@ -170,9 +153,9 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     if config.urdf_path is None:
         raise ConfigError(f'{config_file}: the demo needs a config with robot.urdf')
     use_localhost_discovery()
-    domain_id = _domain_id()
+    domain = domain_id()
     live = _LiveTable(sys.stderr, not args.no_live)
-    with LocalGraph(domain_id) as graph:
+    with LocalGraph(domain) as graph:
         get_logger(NODE_NAME).set_level(LoggingSeverity.WARN)  # keep the table readable
         node = graph.add(SpringBalanceNode(
             context=graph.context,

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from spring_balance_ros.cli.common import check_option, format_table, InputError, parse_numbers
+from spring_balance_ros.cli.common import format_table, InputError, joint_positions
 from spring_balance_ros.cli.output_paths import add_force_option, config_inputs, Outputs
 from spring_balance_ros.core.config import load_config
 from spring_balance_ros.core.workspace import workspace_ranges
@@ -53,13 +53,7 @@ def _positions(args: argparse.Namespace, model: Any, ranges: np.ndarray) -> np.n
     """``--at`` in joint units, or the default pose (0 clipped into the ranges)."""
     if args.at is None:
         return np.clip(0.0, ranges[:, 0], ranges[:, 1])
-    q = np.array(parse_numbers(args.at, option='--at', count=len(model.joint_names)))
-    for value in q:
-        check_option(value, option='--at', kind='workspace')
-    if args.deg:
-        revolute = np.array([joint.kind != 'prismatic' for joint in model.robot.actuated_joints])
-        q = np.where(revolute, np.radians(q), q)
-    return q
+    return joint_positions(args.at, model, deg=args.deg)
 
 
 def run(args: argparse.Namespace) -> dict[str, Any]:

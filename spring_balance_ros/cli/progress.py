@@ -66,3 +66,25 @@ class ProgressBar:
             self.stream.write('\n')
             self.finished = True
         self.stream.flush()
+
+
+class CountingProgress:
+    """A ``ProgressBar`` fed with the count of items each step did (``progress(count)``).
+
+    Nothing is drawn when ``total`` is 0 (unknown).
+    """
+
+    def __init__(self, label: str, total: int) -> None:
+        self.bar = ProgressBar(label)
+        self.total = total
+        self.done = 0
+
+    def __call__(self, count: int) -> None:
+        self.done += count
+        if self.total:
+            self.bar(min(self.done, self.total), self.total)
+
+    def finish(self) -> None:
+        """Draw the bar full (fewer items than expected were done: the end is the end)."""
+        if self.total:
+            self.bar(self.total, self.total)

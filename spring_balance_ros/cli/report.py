@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from spring_balance_ros.cli.common import (
-    check_option, format_table, InputError, parse_numbers, springs_text)
+    format_table, InputError, joint_positions, springs_text)
 from spring_balance_ros.cli.design_common import (
     add_workspace_options, check_workspace_options, command_outputs, torque_plot)
 from spring_balance_ros.cli.output_paths import add_force_option, Outputs
@@ -76,17 +76,6 @@ def _finite_evaluation(model: Any, q: np.ndarray) -> Any:
     return evaluation
 
 
-def _positions(args: argparse.Namespace, model: Any) -> np.ndarray:
-    """``--at`` in joint units (radians / metres; degrees converted with ``--deg``)."""
-    q = np.array(parse_numbers(args.at, option='--at', count=len(model.joint_names)))
-    for value in q:
-        check_option(value, option='--at', kind='workspace')
-    if args.deg:
-        revolute = np.array([joint.kind != 'prismatic' for joint in model.robot.actuated_joints])
-        q = np.where(revolute, np.radians(q), q)
-    return q
-
-
 def run(args: argparse.Namespace) -> dict[str, Any]:
     check_workspace_options(args)
     config = load_config(args.config)
@@ -99,7 +88,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
 
 def _report(args: argparse.Namespace, config: Any, outputs: Outputs) -> dict[str, Any]:
     model = config.build_model()
-    q = None if args.at is None else _positions(args, model)
+    q = None if args.at is None else joint_positions(args.at, model, deg=args.deg)
     result: dict[str, Any] = {
         'config': str(config.source),
         'joints': list(model.joint_names),

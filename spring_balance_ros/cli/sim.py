@@ -28,13 +28,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import os
 import re
 from typing import Any
 
 import numpy as np
 
-from spring_balance_ros.cli.common import format_table, InputError, parse_numbers
+from spring_balance_ros.cli.common import domain_id, format_table, InputError, parse_numbers
 from spring_balance_ros.cli.output_paths import add_force_option, config_inputs, Outputs
 from spring_balance_ros.cli.progress import ProgressBar
 from spring_balance_ros.core.config import load_config
@@ -48,7 +47,6 @@ HELP = ("simulate the robot and its springs in MuJoCo under a joint PD with the 
         '~/effort_command as feed-forward (the [sim] extra)')
 MOTIONS = ('hold', 'sines', 'sweep')
 DEFAULT_DURATION_S = 10.0
-DEFAULT_DOMAIN_ID = 42
 _PAYLOAD = re.compile(r'^(?P<time>[^:@]+):(?P<mass>[^:@]+)@(?P<link>[^:@]+)(?::(?P<com>.+))?$')
 
 
@@ -130,17 +128,6 @@ def parse_spring_scale(text: str) -> tuple[str, float]:
     if not sep or not name.strip() or not (math.isfinite(factor) and factor > 0.0):
         raise InputError(f'--spring-scale {text!r}: expected NAME=F with F > 0')
     return name.strip(), factor
-
-
-def _domain_id() -> int:
-    text = os.environ.get('ROS_DOMAIN_ID', '').strip()
-    if not text:
-        os.environ['ROS_DOMAIN_ID'] = str(DEFAULT_DOMAIN_ID)
-        return DEFAULT_DOMAIN_ID
-    try:
-        return int(text)
-    except ValueError:
-        raise InputError(f'ROS_DOMAIN_ID must be an integer, got {text!r}') from None
 
 
 def _motion(args: argparse.Namespace, model: Any, config: Any) -> tuple[Any, np.ndarray]:
@@ -227,7 +214,7 @@ def _run_loop(args: argparse.Namespace, loop: Any, model: Any, config_file: str,
 
     recording = None if out is None else SimRecording(out, model.joint_names)
     try:
-        with NodeFeedForward(model.joint_names, domain_id=_domain_id(), config_file=config_file,
+        with NodeFeedForward(model.joint_names, domain_id=domain_id(), config_file=config_file,
                              node_name=args.node) as node:
             def feedforward(sample: JointSample) -> np.ndarray:
                 command = node(sample)

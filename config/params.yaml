@@ -82,6 +82,21 @@
     # state (0 to 1000); 0: off. Read only.
     markers_rate_hz: 10.0
 
+    # -- the model check (joint_states that carry effort) ---------------------------------------
+    # WARN when the 1 s RMS of measured - expected effort of a joint exceeds this (N m): one
+    # value or one per model joint; 0: 3 % of the joint's URDF effort limit (1 N m without one).
+    discrepancy.warn: [0.0]
+    # Identify the mass and centre of mass of a payload on payload.link from the efforts.
+    payload_estimation.enabled: false
+    # Let the model's payload follow a confident estimate (then auto_retune re-tunes).
+    payload_estimation.apply: false
+    # An estimate is applied (or WARNed about) only when it differs by more than this (kg).
+    payload_estimation.min_change: 0.1
+    # Estimate each spring's stiffness scale k_estimated / k_config.
+    spring_estimation.enabled: false
+    # WARN when a stiffness scale is off 1 by more than this fraction (0 to 10).
+    spring_estimation.warn_fraction: 0.1
+
     # -- rclpy's own --------------------------------------------------------------------------
     # Use /clock (the launch file sets it from its use_sim_time argument).
     # use_sim_time: false

@@ -31,8 +31,9 @@ import pytest
 from helpers import NODE_TEST_DOMAIN_ID
 from spring_balance_ros.core import load_config
 from spring_balance_ros.node.model_check import (
-    DISCREPANCY_WARN, ModelCheck, ModelCheckSettings, PARAMETERS, PAYLOAD_APPLY,
-    PAYLOAD_ENABLED, PAYLOAD_MIN_CHANGE, SPRING_ENABLED)
+    DISCREPANCY_WARN, ModelCheck, ModelCheckSettings, PAYLOAD_APPLY, PAYLOAD_ENABLED,
+    PAYLOAD_MIN_CHANGE, SPRING_ENABLED)
+from spring_balance_ros.node.parameters import MODEL_CHECK_PARAMETERS, SPECS_BY_NAME
 from spring_balance_ros.sim.loop import ClosedLoop, LoopSettings, model_feedforward, PayloadEvent
 from spring_balance_ros.sim.motion import Sines
 from spring_balance_ros.sim.mujoco_model import build_mujoco_robot
@@ -118,7 +119,7 @@ def test_joint_states_without_effort_change_nothing(ur5, samples, local_graph):
 
 
 def test_the_parameters_are_declared_with_their_defaults():
-    by_name = {item.name: item for item in PARAMETERS}
+    by_name = {name: SPECS_BY_NAME[name] for name in MODEL_CHECK_PARAMETERS}
     assert by_name[PAYLOAD_ENABLED].default is False
     assert by_name[PAYLOAD_MIN_CHANGE].descriptor().floating_point_range[0].to_value == 1000.0
     assert ModelCheckSettings.from_parameters({}, joints=6) == ModelCheckSettings()

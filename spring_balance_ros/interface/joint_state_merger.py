@@ -72,6 +72,7 @@ class JointStateMerger:
         self._layouts: dict[tuple[str, ...], _CachedLayout] = {}
         self._last_names: tuple[str, ...] | None = None
         self._last_layout: _CachedLayout | None = None
+        self._merged: tuple[NameLayout, int] | None = None
         self.reset()
 
     # -- state ------------------------------------------------------------------------------
@@ -147,6 +148,7 @@ class JointStateMerger:
         # for a few values; a sum that overflows falls back to the exact test
         if not math.isfinite(sum(values.tolist())) and not np.isfinite(values).all():
             return non_finite_rejection(self.joint_names, layout.model_indices, values)
+        self._merged = (layout, len(names))
         if layout.complete:
             self._positions[:] = values
             if not self._complete:
@@ -158,3 +160,13 @@ class JointStateMerger:
                 self._known[layout.model_indices] = True
                 self._complete = bool(self._known.all())
         return None
+
+    def in_model_order(self, values: Sequence[float]) -> np.ndarray | None:
+        """A field of the message merged last (velocity, effort) in model order, or None.
+
+        None unless that message named every model joint and ``values`` has one entry a name.
+        """
+        merged = self._merged
+        if merged is None or not merged[0].complete or len(values) != merged[1]:
+            return None
+        return np.asarray(values, dtype=np.float64)[merged[0].message_columns]

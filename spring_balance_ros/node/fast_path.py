@@ -74,6 +74,7 @@ class JointStateSource:
         self.raw = rclpy_compat.fast_path()
         self._decoder = CachedJointStateDecoder()
         self.subscription: Subscription | None = None
+        self._typed: JointState | None = None
 
     def subscribe(self, node: Node, topic: str, callback: Callable[[Any], None], qos: Any,
                   **options: Any) -> Subscription:
@@ -92,7 +93,7 @@ class JointStateSource:
         """
         if type(message) is bytes:
             try:
-                return self._decoder.decode(message)
+                decoded = self._decoder.decode(message)
             except Malformed as err:
                 # what the public path (rclpy's typed take) accepts is evaluated here too: a
                 # message whose fields parse but which has more spare bytes after them
@@ -102,10 +103,26 @@ class JointStateSource:
                     raise MessageRejected(Rejection(
                         MALFORMED_CDR, f'{err.reason}: {err.detail}')) from err
                 message = typed
+            else:
+                self._typed = None
+                return decoded
+        self._typed = message
         header = message.header
         stamp = header.stamp
         return DecodedJointState(stamp.sec, stamp.nanosec, header.frame_id, message.name,
                                  message.position)
+
+    def velocity_effort(self, message: JointState | bytes) -> tuple[Any, Any]:
+        """Velocity and effort (message order; None where empty) of the message read last.
+
+        ``(None, None)`` at once when it carries no effort (one attribute read on the fast path).
+        """
+        typed = self._typed
+        if typed is None:
+            if not self._decoder.n_effort:
+                return None, None
+            return self._decoder.velocity_effort(message)
+        return typed.velocity or None, typed.effort or None
 
     def queued(self, limit: int) -> Iterable[Any]:
         """Up to ``limit`` messages queued behind the current one (none off the fast path)."""

@@ -29,6 +29,7 @@ import math
 import time
 from typing import Any, Callable
 
+from spring_balance_ros.core import Payload
 from spring_balance_ros.interface.joint_state_merger import JointStateMerger
 from spring_balance_ros.interface.joint_states import REASON_UNKNOWN_NAMES, Rejection
 from spring_balance_ros.node.active_model import ActiveModel
@@ -36,6 +37,7 @@ from spring_balance_ros.node.diagnostics import BalanceStatistics
 from spring_balance_ros.node.effort_guard import EffortCommandGuard
 from spring_balance_ros.node.fast_path import JointStateSource, MessageRejected
 from spring_balance_ros.node.input_loss import InputLossEstimator
+from spring_balance_ros.node.model_check import ModelCheck
 from spring_balance_ros.node.monitoring import BurstEntry, MonitorDecimator
 from spring_balance_ros.node.parameters import NodeSettings
 from spring_balance_ros.node.throttle import ReasonThrottle
@@ -59,12 +61,15 @@ class JointStatePipeline:
         Where a dropped message is said (throttled per reason).
     publish_now
         Called after an evaluation the decimator sends at once (``monitor_rate_hz`` 0).
+    payload_found
+        Called with the payload the model check offers (``payload_estimation.apply``).
     """
 
     def __init__(self, *, statistics: BalanceStatistics, loss: InputLossEstimator,
                  decimator: MonitorDecimator, effort_guard: EffortCommandGuard | None,
                  evaluate_every: int, warn: Callable[[str], Any],
-                 publish_now: Callable[[], None]) -> None:
+                 publish_now: Callable[[], None],
+                 payload_found: Callable[[Payload], None] = lambda payload: None) -> None:
         self.statistics = statistics
         self.loss = loss
         self.decimator = decimator
@@ -73,6 +78,9 @@ class JointStatePipeline:
         #: The model in use and the merged positions of its joints (None: no model yet).
         self.active: ActiveModel | None = None
         self.merger: JointStateMerger | None = None
+        #: The check of the model against measured efforts (None until there is a model).
+        self.model_check: ModelCheck | None = None
+        self._payload_found = payload_found
         self._warn = warn
         self._publish_now = publish_now
         self._throttle = ReasonThrottle()
@@ -133,8 +141,30 @@ class JointStatePipeline:
             self.effort_guard.command(active.effort_command, evaluation.residual_torque, now)
         statistics.record_evaluation(evaluation.residual_torque, evaluation.counter_torque,
                                      efficiency)
+        if self.model_check is not None:
+            self._check_model(source, message, sec * 1_000_000_000 + nanosec)
         if publish_now:  # every evaluation is published: at once, not behind its burst
             self._publish_now()
+
+    def _check_model(self, source: JointStateSource, message: Any, stamp_ns: int) -> None:
+        """Hand an evaluated joint state that carries effort for every joint to the check.
+
+        Without effort this is one attribute read; a payload the check offers is applied.
+        """
+        velocity, effort = source.velocity_effort(message)
+        if effort is None:
+            return
+        merger = self.merger
+        effort = merger.in_model_order(effort)
+        if effort is None:  # not one effort for every model joint: nothing to compare
+            return
+        check = self.model_check
+        check.on_joint_state(stamp_ns, merger.positions,
+                             None if velocity is None else merger.in_model_order(velocity),
+                             effort)
+        payload = check.take_payload_change()
+        if payload is not None:
+            self._payload_found(payload)
 
     def drop(self, rejection: Rejection) -> None:
         """Count a message that is not evaluated; say why (at most once a second per reason).

@@ -30,7 +30,8 @@ from spring_balance_ros.node.active_model import ActiveModel, model_thresholds, 
 from spring_balance_ros.node.diagnostics import ResidualThresholds
 from spring_balance_ros.node.parameters import (
     DESCRIPTION_PARAMETER_SOURCE, NodeSettings, PAYLOAD_PARAMETERS, read_settings,
-    ROBOT_DESCRIPTION, THRESHOLD_PARAMETERS, validate_payload, validate_settings)
+    ROBOT_DESCRIPTION, THRESHOLD_PARAMETERS, validate_model_check, validate_payload,
+    validate_settings)
 
 
 class ParameterRejected(ValueError):
@@ -117,6 +118,7 @@ def plan_change(changed: Mapping[str, Any], values: Mapping[str, Any], *,
     try:
         payload = validate_payload(settings, link_names)
         validate_settings(settings)
+        validate_model_check(settings, None if active is None else len(active.model.joint_names))
     except ValueError as err:
         raise ParameterRejected(str(err)) from err
     new_model = None

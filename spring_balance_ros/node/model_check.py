@@ -26,7 +26,7 @@ differs from the model's payload by more than ``payload_estimation.min_change`` 
 once by :meth:`take_payload_change` (the node applies it, and re-tunes if it does on payload
 changes). Joint states without effort change nothing.
 
-Parameters (:data:`PARAMETERS`; the node declares them): ``discrepancy.warn``,
+Parameters (in the node's one table, ``params.MODEL_CHECK_PARAMETERS``): ``discrepancy.warn``,
 ``payload_estimation.enabled``, ``payload_estimation.apply``, ``payload_estimation.min_change``,
 ``spring_estimation.enabled``, ``spring_estimation.warn_fraction``.
 """
@@ -40,7 +40,6 @@ from typing import Any, Mapping, Sequence
 
 from geometry_msgs.msg import InertiaStamped
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from sensor_msgs.msg import JointState
 
 from spring_balance_ros.core.balance import BalanceModel
@@ -49,13 +48,14 @@ from spring_balance_ros.identification import (
     discrepancy_thresholds, EffortModel, Estimate, EstimatorSettings, health_lines, HealthLine,
     HealthSettings, ModelEstimator)
 from spring_balance_ros.identification.filters import CausalDerivative
+from spring_balance_ros.node import parameters as params
 
-DISCREPANCY_WARN = 'discrepancy.warn'
-PAYLOAD_ENABLED = 'payload_estimation.enabled'
-PAYLOAD_APPLY = 'payload_estimation.apply'
-PAYLOAD_MIN_CHANGE = 'payload_estimation.min_change'
-SPRING_ENABLED = 'spring_estimation.enabled'
-SPRING_WARN_FRACTION = 'spring_estimation.warn_fraction'
+DISCREPANCY_WARN = params.DISCREPANCY_WARN
+PAYLOAD_ENABLED = params.PAYLOAD_ESTIMATION_ENABLED
+PAYLOAD_APPLY = params.PAYLOAD_ESTIMATION_APPLY
+PAYLOAD_MIN_CHANGE = params.PAYLOAD_ESTIMATION_MIN_CHANGE
+SPRING_ENABLED = params.SPRING_ESTIMATION_ENABLED
+SPRING_WARN_FRACTION = params.SPRING_ESTIMATION_WARN_FRACTION
 EFFORT_DISCREPANCY_TOPIC = '~/effort_discrepancy'
 PAYLOAD_ESTIMATE_TOPIC = '~/payload_estimate'
 DEFAULT_ESTIMATE_RATE_HZ = 4.0
@@ -65,59 +65,8 @@ APPLY_COM_SE_M = 0.01
 
 
 @dataclass(frozen=True)
-class ModelCheckParameter:
-    """One ROS parameter of the model check: name, default, description, range."""
-
-    name: str
-    default: Any
-    type_: int
-    description: str
-    float_range: tuple[float, float] | None = None
-    constraints: str = ''
-
-    def descriptor(self) -> ParameterDescriptor:
-        descriptor = ParameterDescriptor(name=self.name, type=self.type_,
-                                         description=self.description,
-                                         additional_constraints=self.constraints)
-        if self.float_range is not None:
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=self.float_range[0], to_value=self.float_range[1], step=0.0)]
-        return descriptor
-
-
-PARAMETERS: tuple[ModelCheckParameter, ...] = (
-    ModelCheckParameter(
-        DISCREPANCY_WARN, [0.0], ParameterType.PARAMETER_DOUBLE_ARRAY,
-        'WARN when the 1 s RMS of measured - expected effort of a joint exceeds this (N m, N '
-        'for prismatic joints): one value for all joints or one per model joint; 0 means 3 % '
-        "of the joint's URDF effort limit (1 N m without one).",
-        constraints='1 or n finite numbers >= 0'),
-    ModelCheckParameter(
-        PAYLOAD_ENABLED, False, ParameterType.PARAMETER_BOOL,
-        'Identify the mass and centre of mass of a payload on payload.link from the measured '
-        'efforts; publish ~/payload_estimate once the motion identifies it.'),
-    ModelCheckParameter(
-        PAYLOAD_APPLY, False, ParameterType.PARAMETER_BOOL,
-        'Let the model follow a confident payload estimate (the feed-forward then includes it, '
-        'and a re-tune runs when the node re-tunes on payload changes).'),
-    ModelCheckParameter(
-        PAYLOAD_MIN_CHANGE, 0.1, ParameterType.PARAMETER_DOUBLE,
-        'kg: an estimate is applied, and WARNed about when not applied, only when it differs '
-        "from the model's payload mass by more than this.", float_range=(0.0, 1000.0)),
-    ModelCheckParameter(
-        SPRING_ENABLED, False, ParameterType.PARAMETER_BOOL,
-        "Estimate each spring's stiffness scale k_estimated / k_config (zero-free-length and "
-        'linear springs) from the same least squares.'),
-    ModelCheckParameter(
-        SPRING_WARN_FRACTION, 0.1, ParameterType.PARAMETER_DOUBLE,
-        'WARN when a stiffness scale is off 1 by more than this fraction.',
-        float_range=(0.0, 10.0)),
-)
-
-
-@dataclass(frozen=True)
 class ModelCheckSettings:
-    """The parameters' values (see :data:`PARAMETERS`)."""
+    """The parameters' values (``params.MODEL_CHECK_PARAMETERS``, declared by the node)."""
 
     discrepancy_warn: tuple[float, ...] = (0.0,)
     payload_enabled: bool = False
@@ -131,7 +80,8 @@ class ModelCheckSettings:
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any], *, joints: int) -> ModelCheckSettings:
         """Settings from parameter values by name (defaults for missing ones); ValueError."""
-        get = {item.name: values.get(item.name, item.default) for item in PARAMETERS}
+        get = {name: values.get(name, params.SPECS_BY_NAME[name].default)
+               for name in params.MODEL_CHECK_PARAMETERS}
         warn = tuple(float(value) for value in get[DISCREPANCY_WARN])
         if len(warn) not in (1, joints) or not all(math.isfinite(v) and v >= 0 for v in warn):
             raise ValueError(f'{DISCREPANCY_WARN} must be 1 or {joints} finite numbers >= 0, '
@@ -145,6 +95,16 @@ class ModelCheckSettings:
                    payload_min_change=float(get[PAYLOAD_MIN_CHANGE]),
                    spring_enabled=bool(get[SPRING_ENABLED]),
                    spring_warn_fraction=float(get[SPRING_WARN_FRACTION]))
+
+    @classmethod
+    def from_settings(cls, settings: params.NodeSettings) -> ModelCheckSettings:
+        """The model check's part of the node's (validated) settings."""
+        return cls(discrepancy_warn=settings.discrepancy_warn,
+                   payload_enabled=settings.payload_estimation_enabled,
+                   payload_apply=settings.payload_estimation_apply,
+                   payload_min_change=settings.payload_estimation_min_change,
+                   spring_enabled=settings.spring_estimation_enabled,
+                   spring_warn_fraction=settings.spring_estimation_warn_fraction)
 
 
 class ModelCheck:
@@ -176,6 +136,12 @@ class ModelCheck:
         self.last_estimate: Estimate | None = None
         self._pending: Payload | None = None
         self.set_model(model, payload_link)
+
+    def configure(self, settings: ModelCheckSettings) -> None:
+        """Take new settings (a parameter change); the estimates start over if they differ."""
+        if settings != self.settings:
+            self.settings = settings
+            self.set_model(self.model, self.payload_link)
 
     def set_model(self, model: BalanceModel, payload_link: str | None) -> None:
         """Start over on a new model (a payload applied, a new config): the estimates reset."""

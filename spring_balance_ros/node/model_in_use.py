@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 import time
-from typing import Any, Mapping, Sequence
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -55,13 +55,17 @@ class ModelInUse:
         ``~/springs`` (None: ``markers_rate_hz`` 0).
     logger
         The node's logger (``info``, ``warning``, ``error``).
+    installed
+        Called with each model installed (the node's model check follows it).
     """
 
     def __init__(self, config: BalanceConfig, settings: NodeSettings, hold: Mapping[str, float],
                  payload: Payload | None, *, pipeline: JointStatePipeline,
-                 markers: SpringMarkerPublisher | None, logger: Any) -> None:
+                 markers: SpringMarkerPublisher | None, logger: Any,
+                 installed: Callable[[BalanceModel], None] = lambda model: None) -> None:
         self.config, self.settings, self.hold, self.payload = config, settings, hold, payload
         self.pipeline, self.markers, self._log = pipeline, markers, logger
+        self._installed = installed
         #: The robot description the model in use was built from (None: not from one).
         self.description_text: str | None = None
         #: Why the latest robot description was rejected (None if it was not).
@@ -116,6 +120,7 @@ class ModelInUse:
         merger = new_merger(model, settings=self.settings, held=held, previous=pipeline.merger)
         pipeline.statistics.set_joint_count(len(model.joint_names), time.monotonic())
         pipeline.active, pipeline.merger = active, merger
+        self._installed(model)
         self._refused = None
         if self.markers is not None:
             self.markers.start_model(model, self.config.workspace_deg)
@@ -153,6 +158,10 @@ class ModelInUse:
         warnings = () if active is None else active.warnings
         if retunes.auto_failure:
             warnings += (f'auto_retune failed, springs unchanged: {retunes.auto_failure}',)
+        check = pipeline.model_check
+        lines = [] if check is None or active is None else check.diagnostics_lines()
+        warnings += tuple(line.message for line in lines if line.level == 'WARN')
+        notices = tuple(notices) + tuple(line.message for line in lines if line.level != 'WARN')
         return balance_report(
             pipeline.statistics.take_window(now), model=summary,
             thresholds=None if active is None else active.thresholds,

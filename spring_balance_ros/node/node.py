@@ -54,6 +54,7 @@ from spring_balance_ros.node.messages import (
     attachments_string, diagnostic_array, SYSTEM_EFFICIENCY_TOPIC, TORQUE_FIELDS)
 from spring_balance_ros.node.model_change import (
     DescriptionRejected, ParameterRejected, plan_change)
+from spring_balance_ros.node.model_check import ModelCheck, ModelCheckSettings
 from spring_balance_ros.node.model_in_use import ModelInUse
 from spring_balance_ros.node.monitoring import MonitorDecimator, MonitoringSender
 from spring_balance_ros.node.qos import (
@@ -106,7 +107,8 @@ class SpringBalanceNode(Node):
             config, settings, payload, hold = self._start_settings()
             self._start_outputs(settings)
             self._in_use = ModelInUse(config, settings, hold, payload, pipeline=self._pipeline,
-                                      markers=self.spring_markers, logger=self.get_logger())
+                                      markers=self.spring_markers, logger=self.get_logger(),
+                                      installed=self._check_model_installed)
             self._start_model()
             self._start_inputs(coroutine_services)
         except BaseException:
@@ -151,7 +153,7 @@ class SpringBalanceNode(Node):
             loss=InputLossEstimator(pause_s=settings.stale_timeout_s),
             decimator=MonitorDecimator(settings.monitor_rate_hz), effort_guard=self._effort_guard,
             evaluate_every=settings.evaluate_every, warn=self.get_logger().warning,
-            publish_now=self._publish_monitoring)
+            publish_now=self._publish_monitoring, payload_found=self._apply_payload_estimate)
         self._attachments_publisher = self.create_publisher(
             String, '~/attachments', LATCHED_QOS, event_callbacks=QUIET_PUBLISHER_EVENTS)
         self._diagnostics_publisher = self._output_publisher(DiagnosticArray, '/diagnostics')
@@ -323,6 +325,39 @@ class SpringBalanceNode(Node):
         except Exception as err:  # noqa: BLE001 -- nothing may stop the executor
             self._callback_failed('joint_states', err)
 
+    # -- the model check (measured against model effort) -------------------------------------
+
+    def _check_model_installed(self, model: BalanceModel) -> None:
+        """The model check follows the model in use (created with the first one)."""
+        settings = self._in_use.settings
+        link = settings.payload_link or None
+        check_settings = ModelCheckSettings.from_settings(settings)
+        check = self._pipeline.model_check
+        if check is None:
+            self._pipeline.model_check = ModelCheck(self, model, link, check_settings,
+                                                    qos=OUTPUT_QOS)
+            return
+        check.configure(check_settings)
+        check.set_model(model, link)
+
+    def _apply_payload_estimate(self, payload: Payload) -> None:
+        """``payload_estimation.apply``: set payload.* to a confident estimate, as a user would.
+
+        The parameter change rebuilds the model (the feed-forward includes the payload) and,
+        with ``auto_retune``, re-tunes the springs.
+        """
+        com = [float(value) for value in payload.com]
+        result = self.set_parameters_atomically([
+            Parameter(params.PAYLOAD_LINK, value=payload.link),
+            Parameter(params.PAYLOAD_MASS, value=float(payload.mass)),
+            Parameter(params.PAYLOAD_COM, value=com)])
+        if result.successful:
+            self.get_logger().info(f'payload_estimation.apply: payload {payload.mass:.3f} kg at '
+                                   f'{[round(value, 4) for value in com]} m on {payload.link}')
+        else:
+            self.get_logger().warning(f'payload_estimation.apply: the estimate was refused: '
+                                      f'{result.reason}')
+
     # -- effort command safety --------------------------------------------------------------
 
     def _start_stale_timer(self) -> None:
@@ -406,5 +441,7 @@ class SpringBalanceNode(Node):
                 on_stale=settings.effort_command_on_stale):
             self._start_stale_timer()
         payload_changed = model.apply(plan, description_source=DESCRIPTION_TOPIC_SOURCE)
+        if self._pipeline.model_check is not None:
+            self._pipeline.model_check.configure(ModelCheckSettings.from_settings(settings))
         if payload_changed and settings.auto_retune and self.model is not None:
             self.retunes.request_auto(self.executor)

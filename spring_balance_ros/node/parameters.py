@@ -63,6 +63,16 @@ LOSS_WARN_FRACTION = 'diagnostics.loss_warn_fraction'
 HOLD_JOINTS = 'hold_joints'
 MARKERS_RATE = 'markers_rate_hz'
 MONITOR_RATE = 'monitor_rate_hz'
+DISCREPANCY_WARN = 'discrepancy.warn'
+PAYLOAD_ESTIMATION_ENABLED = 'payload_estimation.enabled'
+PAYLOAD_ESTIMATION_APPLY = 'payload_estimation.apply'
+PAYLOAD_ESTIMATION_MIN_CHANGE = 'payload_estimation.min_change'
+SPRING_ESTIMATION_ENABLED = 'spring_estimation.enabled'
+SPRING_ESTIMATION_WARN_FRACTION = 'spring_estimation.warn_fraction'
+#: The model check's parameters (``node/model_check.py`` reads their values).
+MODEL_CHECK_PARAMETERS = (DISCREPANCY_WARN, PAYLOAD_ESTIMATION_ENABLED, PAYLOAD_ESTIMATION_APPLY,
+                          PAYLOAD_ESTIMATION_MIN_CHANGE, SPRING_ESTIMATION_ENABLED,
+                          SPRING_ESTIMATION_WARN_FRACTION)
 #: The model source of a robot description given as the ``robot_description`` parameter.
 DESCRIPTION_PARAMETER_SOURCE = 'robot_description parameter'
 #: ``effort_command.on_stale`` values: publish one zero command, or keep the last one.
@@ -246,6 +256,28 @@ PARAMETER_SPECS: tuple[ParameterSpec, ...] = (
           'Most messages per second on the torque, efficiency and system efficiency topics '
           '(the newest evaluation); 0: every evaluation. ~/effort_command is not decimated.',
           'monitor_rate_hz', float_range=(0.0, 100000.0)),
+    _spec(DISCREPANCY_WARN, [0.0],
+          'WARN when the 1 s RMS of measured - expected effort of a joint exceeds this (N m, N '
+          'for prismatic joints): one value for all joints or one per model joint; 0 means 3 % '
+          "of the joint's URDF effort limit (1 N m without one).", 'discrepancy_warn',
+          constraints='1 or n finite numbers >= 0'),
+    _spec(PAYLOAD_ESTIMATION_ENABLED, False,
+          'Identify the mass and centre of mass of a payload on payload.link from the measured '
+          'efforts; publish ~/payload_estimate once the motion identifies it.',
+          'payload_estimation_enabled'),
+    _spec(PAYLOAD_ESTIMATION_APPLY, False,
+          'Let the model follow a confident payload estimate (the feed-forward then includes it, '
+          'and a re-tune runs when auto_retune is true).', 'payload_estimation_apply'),
+    _spec(PAYLOAD_ESTIMATION_MIN_CHANGE, 0.1,
+          'kg: an estimate is applied, and WARNed about when not applied, only when it differs '
+          "from the model's payload mass by more than this.", 'payload_estimation_min_change',
+          float_range=(0.0, 1000.0)),
+    _spec(SPRING_ESTIMATION_ENABLED, False,
+          "Estimate each spring's stiffness scale k_estimated / k_config (zero-free-length and "
+          'linear springs) from the same least squares.', 'spring_estimation_enabled'),
+    _spec(SPRING_ESTIMATION_WARN_FRACTION, 0.1,
+          'WARN when a stiffness scale is off 1 by more than this fraction.',
+          'spring_estimation_warn_fraction', float_range=(0.0, 10.0)),
 )
 SPECS_BY_NAME = {spec.name: spec for spec in (CONFIG_FILE_SPEC,) + PARAMETER_SPECS}
 #: The specs whose values make up ``NodeSettings``.
@@ -277,6 +309,12 @@ class NodeSettings:
     hold_joints: tuple[str, ...] | None
     markers_rate_hz: float
     monitor_rate_hz: float
+    discrepancy_warn: tuple[float, ...]
+    payload_estimation_enabled: bool
+    payload_estimation_apply: bool
+    payload_estimation_min_change: float
+    spring_estimation_enabled: bool
+    spring_estimation_warn_fraction: float
 
     @property
     def monitor_period_s(self) -> float:
@@ -417,7 +455,25 @@ def validate_thresholds(settings: NodeSettings) -> None:
                         error_absolute=settings.error_absolute)
 
 
+def validate_model_check(settings: NodeSettings, joints: int | None = None) -> None:
+    """Check ``discrepancy.warn`` (finite, >= 0; 1 or ``joints`` values when a model is known).
+
+    Raises
+    ------
+    ValueError
+        With a reason naming the parameter and the value.
+    """
+    warn = settings.discrepancy_warn
+    counts = (1,) if joints is None else (1, joints)
+    if (len(warn) not in counts and joints is not None) or not warn or not all(
+            math.isfinite(value) and value >= 0.0 for value in warn):
+        expected = 'n' if joints is None else str(joints)
+        raise ValueError(f'{DISCREPANCY_WARN} must be 1 or {expected} finite numbers >= 0, got '
+                         f'{list(warn)}')
+
+
 def validate_settings(settings: NodeSettings) -> None:
     """Every check of the settings that needs no model (``ValueError`` naming the parameter)."""
     validate_effort_command(settings)
     validate_thresholds(settings)
+    validate_model_check(settings)

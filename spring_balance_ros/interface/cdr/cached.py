@@ -63,6 +63,9 @@ class CachedJointStateDecoder:
     ----------
     full_parses
         Messages parsed in full so far (a new layout, or a malformed message).
+    n_velocity, n_effort
+        The velocity and effort counts of the layout decoded last (read them with
+        :meth:`velocity_effort`).
     """
 
     def __init__(self) -> None:
@@ -78,6 +81,9 @@ class CachedJointStateDecoder:
         self._names: tuple[str, ...] = ()
         self._dtype = np.dtype('<f8')
         self._n_position = 0
+        self.n_velocity = 0
+        self.n_effort = 0
+        self._extra_offsets = (0, 0)
 
     def decode(self, data: bytes) -> DecodedJointState:
         """Decode one message (``bytes``, as rclpy's raw take gives it).
@@ -104,7 +110,7 @@ class CachedJointStateDecoder:
         self._size = -1  # a malformed message leaves no cache behind
         parsed = parse(data)
         layout = parsed.layout
-        position_offset, velocity_offset, _ = parsed.offsets
+        position_offset, velocity_offset, effort_offset = parsed.offsets
         # the velocity and effort counts follow the position and velocity values (4-aligned)
         velocity_word = position_offset + 8 * layout.n_position
         effort_word = velocity_offset + 8 * layout.n_velocity
@@ -118,7 +124,23 @@ class CachedJointStateDecoder:
         self._names = layout.names
         self._dtype = np.dtype('<f8' if parsed.little else '>f8')
         self._n_position = layout.n_position
+        self.n_velocity, self.n_effort = layout.n_velocity, layout.n_effort
+        self._extra_offsets = (velocity_offset, effort_offset)
         self._size = len(data)
         return DecodedJointState(
             parsed.stamp_sec, parsed.stamp_nanosec, layout.frame_id, layout.names,
             np.frombuffer(data, self._dtype, layout.n_position, position_offset))
+
+    def velocity_effort(self, data: bytes) -> tuple[npt.NDArray[np.float64] | None,
+                                                    npt.NDArray[np.float64] | None]:
+        """The velocity and effort of ``data``, the message :meth:`decode` read last.
+
+        Read-only views into ``data`` (None for an empty field); only the node's model check
+        asks, and only when ``n_effort`` says the message carries effort.
+        """
+        velocity_offset, effort_offset = self._extra_offsets
+        velocity = (np.frombuffer(data, self._dtype, self.n_velocity, velocity_offset)
+                    if self.n_velocity else None)
+        effort = (np.frombuffer(data, self._dtype, self.n_effort, effort_offset)
+                  if self.n_effort else None)
+        return velocity, effort

@@ -34,6 +34,7 @@ Parameters (in the node's one table, ``params.MODEL_CHECK_PARAMETERS``): ``discr
 from __future__ import annotations
 
 from array import array
+from collections import deque
 from dataclasses import dataclass, field
 import math
 from typing import Any, Mapping, Sequence
@@ -62,6 +63,15 @@ DEFAULT_ESTIMATE_RATE_HZ = 4.0
 #: A payload estimate is applied only when its standard errors are below these.
 APPLY_MASS_SE_KG = 0.05
 APPLY_COM_SE_M = 0.01
+#: ... and when the estimates of the last ``seconds`` (stamp time) all agree with it within
+#: ``mass_fraction`` of the mass and ``com_m``. Coarse: a payload that differs from the model's
+#: by more than ``payload_estimation.min_change``; the standard errors of the first second of
+#: motion are small but its estimate still moves (1.98 kg at [0, 0.093, 0] m where 2 kg at
+#: [0, 0.1, 0] m was, in the UR5 sim: 8e-3 rad of sag). Fine: a longer-stable estimate that
+#: differs from the model's payload by more than its own tolerance refines it (0.1 % of 2 kg is
+#: 2.5e-4 rad of sag there).
+COARSE = (2.0, 0.01, 0.002)
+FINE = (5.0, 0.001, 0.001)
 
 
 @dataclass(frozen=True)
@@ -164,6 +174,7 @@ class ModelCheck:
         self._message = JointState()
         self._message.name = list(model.joint_names)
         self._next_estimate = -math.inf
+        self._recent: deque[tuple[float, float, tuple[float, ...]]] = deque()
         self.last_estimate = None
 
     @property
@@ -199,6 +210,7 @@ class ModelCheck:
         self.last_estimate = estimate
         payload = estimate.payload
         if not estimate.identified or payload is None:
+            self._recent.clear()
             return
         message = InertiaStamped()
         message.header.stamp.sec, message.header.stamp.nanosec = divmod(int(stamp_ns),
@@ -208,11 +220,39 @@ class ModelCheck:
         com = [0.0 if math.isnan(value) else float(value) for value in payload.com]
         message.inertia.com.x, message.inertia.com.y, message.inertia.com.z = com
         self.payload_publisher.publish(message)
-        confident = (payload.mass_se < APPLY_MASS_SE_KG and not math.isnan(payload.com[0])
-                     and max(payload.com_se) < APPLY_COM_SE_M)
-        if (self.settings.payload_apply and confident
-                and abs(payload.mass - self.configured_mass) > self.settings.payload_min_change):
+        if not self.settings.payload_apply or not self._confident(payload):
+            self._recent.clear()
+            return
+        recent = self._recent
+        time_s = stamp_ns * 1e-9
+        recent.append((time_s, float(payload.mass), tuple(payload.com)))
+        while recent[0][0] < time_s - FINE[0] - 1.0:
+            recent.popleft()
+        model = self.model.robot.payload
+        change = abs(payload.mass - self.configured_mass) > self.settings.payload_min_change
+        if change and self._stable(time_s, payload, COARSE):
             self._pending = payload.as_payload()
+        elif (model is not None and model.mass > self.settings.payload_min_change
+              and self._stable(time_s, payload, FINE)
+              and not _agrees(model.mass, model.com, payload, FINE)):
+            self._pending = payload.as_payload()
+
+    @staticmethod
+    def _confident(payload: Any) -> bool:
+        return (payload.mass_se < APPLY_MASS_SE_KG and not math.isnan(payload.com[0])
+                and max(payload.com_se) < APPLY_COM_SE_M)
+
+    def _stable(self, time_s: float, payload: Any, tolerance: tuple[float, float, float]
+                ) -> bool:
+        """The estimates of the last ``seconds`` all agree with ``payload``.
+
+        ``|m - m_k| <= f m`` and ``|c - c_k|_inf <= d`` for every estimate ``k`` in the span.
+        """
+        seconds = tolerance[0]
+        span = [(mass, com) for stamp, mass, com in self._recent if stamp >= time_s - seconds]
+        if self._recent[0][0] > time_s - seconds:
+            return False  # not confident for long enough yet
+        return all(_agrees(mass, com, payload, tolerance) for mass, com in span)
 
     def take_payload_change(self) -> Payload | None:
         """The payload the model should follow now (once; None when there is none)."""
@@ -229,3 +269,10 @@ class ModelCheck:
                                 discrepancy_warn=self.settings.discrepancy_warn,
                                 payload_min_change=self.settings.payload_min_change,
                                 spring_warn_fraction=self.settings.spring_warn_fraction))
+
+
+def _agrees(mass: float, com: Sequence[float], payload: Any,
+            tolerance: tuple[float, float, float]) -> bool:
+    """``mass`` and ``com`` within ``tolerance`` (seconds, mass fraction, m) of ``payload``."""
+    return (abs(mass - payload.mass) <= tolerance[1] * abs(payload.mass)
+            and max(abs(a - b) for a, b in zip(com, payload.com)) <= tolerance[2])

@@ -115,8 +115,12 @@ def _percentile_ms(values_ns: array, percent: float) -> float:
 
 def run_node(domain_id: int, subscription_reliability: str, executor_name: str, ready: Any,
              start: Any, stop: Any, results: Any, monitor_rate_hz: float = 0.0,
-             effort_command: bool = False, config_file: str = '') -> None:
-    """Spin the node; report os.times() over [start, stop] and its message counters."""
+             effort_command: bool = False, config_file: str = '',
+             estimation_link: str = '') -> None:
+    """Spin the node; report os.times() over [start, stop] and its message counters.
+
+    ``estimation_link``: payload.link, with payload_estimation and spring_estimation enabled.
+    """
     _ros_environment(domain_id)
     import rclpy
     from rclpy.context import Context
@@ -134,6 +138,10 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
                  Parameter('monitor_rate_hz', value=float(monitor_rate_hz)),
                  Parameter('effort_command.enabled', value=bool(effort_command)),
                  Parameter('config_file', value=config_file)]
+    if estimation_link:
+        overrides += [Parameter('payload.link', value=estimation_link),
+                      Parameter('payload_estimation.enabled', value=True),
+                      Parameter('spring_estimation.enabled', value=True)]
     executor = make_executor(executor_name, context=context)
     node = SpringBalanceNode(context=context, parameter_overrides=overrides,
                              coroutine_services=runs_coroutine_callbacks(executor))
@@ -188,6 +196,17 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
         return evaluation
 
     model.evaluate = timed_evaluate  # the node's model does not change during the run
+    check = node._pipeline.model_check  # noqa: SLF001 -- timing wrapper
+    check_cpu_ns = array('q')
+    if check is not None:
+        check_update = check.on_joint_state
+
+        def timed_check(*args: Any) -> None:
+            entered_cpu = time.thread_time_ns()
+            check_update(*args)
+            check_cpu_ns.append(time.thread_time_ns() - entered_cpu)
+
+        check.on_joint_state = timed_check
 
     spin_clock = time.pthread_getcpuclockid(threading.get_ident())  # the executor's thread
 
@@ -222,6 +241,9 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
                                      if callback_cpu_ns else math.nan),
             'evaluate_cpu_mean_us': (sum(evaluate_cpu_ns) / len(evaluate_cpu_ns) / 1e3
                                      if evaluate_cpu_ns else math.nan),
+            'model_check_cpu_mean_us': (sum(check_cpu_ns) / len(check_cpu_ns) / 1e3
+                                        if check_cpu_ns else math.nan),
+            'model_checks': len(check_cpu_ns),
             'load_average_1min': os.getloadavg()[0],
         })
         context.try_shutdown()  # ends the spin below
@@ -242,8 +264,13 @@ def run_node(domain_id: int, subscription_reliability: str, executor_name: str, 
 
 
 def run_publisher(domain_id: int, rate_hz: float, duration_s: float, reliability: str,
-                  ready: Any, go: Any, results: Any, config_file: str = '') -> None:
-    """Publish a workspace sweep at ``rate_hz`` for ``duration_s`` once ``go`` is set."""
+                  ready: Any, go: Any, results: Any, config_file: str = '',
+                  with_effort: bool = False) -> None:
+    """Publish a workspace sweep at ``rate_hz`` for ``duration_s`` once ``go`` is set.
+
+    ``with_effort``: velocity and effort too (the sweep's derivative; the model's residual
+    torque, as an actuator holding the springs' arm would apply it).
+    """
     _ros_environment(domain_id)
     from builtin_interfaces.msg import Time
     import numpy as np
@@ -263,6 +290,11 @@ def run_publisher(domain_id: int, rate_hz: float, duration_s: float, reliability
         low + (high - low) * 0.5 * (1.0 - np.cos((index + 1) * phase))
         for index, (low, high) in enumerate(ranges)], axis=1)
     rows = [array('d', row.tobytes()) for row in sweep]
+    velocities = efforts = [array('d')] * SWEEP_SAMPLES
+    if with_effort:
+        rate = np.gradient(sweep, axis=0) * rate_hz
+        velocities = [array('d', row.tobytes()) for row in rate]
+        efforts = [array('d', model.evaluate(row).residual_torque.tobytes()) for row in sweep]
     names = list(model.joint_names)
 
     context = Context()
@@ -291,6 +323,8 @@ def run_publisher(domain_id: int, rate_hz: float, duration_s: float, reliability
         now_ns = time.time_ns()
         message.header.stamp = Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
         message.position = rows[index % SWEEP_SAMPLES]
+        message.velocity = velocities[index % SWEEP_SAMPLES]
+        message.effort = efforts[index % SWEEP_SAMPLES]
         publisher.publish(message)
     elapsed = time.monotonic() - began
     times_after = os.times()
@@ -308,8 +342,9 @@ def run_publisher(domain_id: int, rate_hz: float, duration_s: float, reliability
 def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
              subscription_reliability: str, domain_id: int, executor_name: str,
              monitor_rate_hz: float = 0.0, effort_command: bool = False,
-             config_file: str = '') -> dict[str, Any]:
-    """Run one rate and QoS case; return its measurements."""
+             config_file: str = '', estimation_link: str = '',
+             with_effort: bool = False) -> dict[str, Any]:
+    """Run one rate and QoS case; return its measurements (``run_node``'s estimation)."""
     _ros_environment(domain_id)
     import numpy as np
     import rclpy
@@ -324,10 +359,10 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
     node_results, publisher_results = processes.Queue(), processes.Queue()
     node_process = processes.Process(target=run_node, args=(
         domain_id, subscription_reliability, executor_name, node_ready, start, stop,
-        node_results, monitor_rate_hz, effort_command, config_file))
+        node_results, monitor_rate_hz, effort_command, config_file, estimation_link))
     publisher_process = processes.Process(target=run_publisher, args=(
         domain_id, rate_hz, duration_s, publisher_reliability, publisher_ready, go,
-        publisher_results, config_file))
+        publisher_results, config_file, with_effort or bool(estimation_link)))
 
     context = Context()
     rclpy.init(context=context, domain_id=domain_id)
@@ -432,6 +467,10 @@ def run_case(rate_hz: float, duration_s: float, publisher_reliability: str,
         'node_callback_mean_us': node_result['callback_mean_us'],
         'node_callback_cpu_mean_us': node_result['callback_cpu_mean_us'],
         'core_evaluate_cpu_mean_us': node_result['evaluate_cpu_mean_us'],
+        'estimation_link': estimation_link,
+        'with_effort': with_effort or bool(estimation_link),
+        'model_checks': node_result['model_checks'],
+        'model_check_cpu_mean_us': node_result['model_check_cpu_mean_us'],
         'load_average_1min': node_result['load_average_1min'],
     }
 

@@ -108,6 +108,12 @@ def test_serialize_message_bytes_decode_everywhere(names: int, filled: str) -> N
         single = cached.decode(data)
         assert single.names == tuple(expected.name)
         np.testing.assert_array_equal(single.position, expected.position)
+        # the node's model check reads velocity and effort of the message decoded last
+        for got, want in zip(cached.velocity_effort(data), (expected.velocity, expected.effort)):
+            if len(want):
+                np.testing.assert_array_equal(got, want)
+            else:
+                assert got is None
     assert cached.full_parses == 1
     # more than the rule allows is still refused
     counts = (len(expected.position), len(expected.velocity), len(expected.effort))

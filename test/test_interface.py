@@ -102,3 +102,13 @@ def test_both_mergers_refuse_a_held_joint_outside_the_model_in_the_same_words():
         StreamMerger(JOINTS, held={'finger': 0.0})
     assert str(node_error.value) == str(bag_error.value) == (
         "held joint(s) not in the model: 'finger'")
+
+
+def test_a_field_of_the_message_merged_last_comes_in_model_order():
+    merger = JointStateMerger(('a', 'b', 'c'))
+    assert merger.merge(('c', 'gripper', 'a', 'b'), [3.0, 9.0, 1.0, 2.0]) is None
+    np.testing.assert_array_equal(merger.in_model_order([30.0, 90.0, 10.0, 20.0]),
+                                  [10.0, 20.0, 30.0])
+    assert merger.in_model_order([30.0, 10.0]) is None  # not one value a name
+    assert merger.merge(('b',), [5.0]) is None  # partial: no effort for every joint
+    assert merger.complete and merger.in_model_order([50.0]) is None

@@ -138,3 +138,21 @@ def test_joint_states_without_effort_change_nothing(ur5):
     assert discrepancy.messages == [] and estimates.messages == []
     assert report.level_name == 'OK', report.message
     assert 'note' not in dict(report.values)  # no model-check line before an effort arrives
+
+
+def test_the_model_check_parameters_are_checked_and_set_at_run_time(ur5):
+    from rclpy.parameter import Parameter
+
+    with _feedforward(ur5) as feedforward:
+        node = feedforward.node
+        [refused] = node.set_parameters([Parameter('discrepancy.warn', value=[1.0, 2.0])])
+        [negative] = node.set_parameters([Parameter('discrepancy.warn', value=[-1.0])])
+        enabled = node.set_parameters([Parameter('payload_estimation.enabled', value=True),
+                                       Parameter('payload.link', value=LINK)])
+        check = node._pipeline.model_check  # noqa: SLF001 -- the collaborator's settings
+        settings, link = check.settings, check.payload_link
+    assert not refused.successful
+    assert refused.reason == 'discrepancy.warn must be 1 or 6 finite numbers >= 0, got [1.0, 2.0]'
+    assert not negative.successful and negative.reason.startswith('discrepancy.warn must be')
+    assert all(result.successful for result in enabled)
+    assert settings.payload_enabled and link == LINK

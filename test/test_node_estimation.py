@@ -156,3 +156,13 @@ def test_the_model_check_parameters_are_checked_and_set_at_run_time(ur5):
     assert not negative.successful and negative.reason.startswith('discrepancy.warn must be')
     assert all(result.successful for result in enabled)
     assert settings.payload_enabled and link == LINK
+
+
+def test_a_payload_link_that_does_not_move_is_said_not_estimated(ur5):
+    # base_link is the UR5's root: nothing moves it, so no effort tells its payload
+    with _feedforward(ur5, **{'payload.link': 'base_link', 'payload_estimation.enabled': True,
+                              'spring_estimation.enabled': True}) as feedforward:
+        _run(ur5, feedforward, Sines(READY), duration_s=2.0)
+        report = feedforward.node.publish_diagnostics()
+    assert report.level_name == 'WARN', report.message
+    assert "payload not estimated: payload link 'base_link' does not move" in report.message

@@ -44,6 +44,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 
 from spring_balance_ros.core.balance import BalanceModel
+from spring_balance_ros.core.errors import ModelError
 from spring_balance_ros.core.robot import Payload
 from spring_balance_ros.identification import (
     discrepancy_thresholds, EffortModel, Estimate, EstimatorSettings, health_lines, HealthLine,
@@ -158,9 +159,9 @@ class ModelCheck:
         settings = self.settings
         self.model = model
         self.payload_link = payload_link
-        link = payload_link or model.robot.body_link(model.robot.tree.body_count - 1)
-        estimate_payload = settings.payload_enabled and payload_link is not None
-        self.estimator = ModelEstimator(EffortModel(model, link), settings=EstimatorSettings(
+        effort_model, self.problem = _effort_model(model, payload_link)
+        estimate_payload = settings.payload_enabled and self.problem is None
+        self.estimator = ModelEstimator(effort_model, settings=EstimatorSettings(
             payload=estimate_payload, springs=settings.spring_enabled,
             window_s=settings.estimator.window_s, block_s=settings.estimator.block_s,
             min_excitation=settings.estimator.min_excitation,
@@ -263,12 +264,30 @@ class ModelCheck:
         """The model check's diagnostics lines, WARNs first (none before the first estimate)."""
         if self.last_estimate is None:
             return []
-        return health_lines(self.last_estimate, joint_names=self.model.joint_names,
-                            thresholds=self.thresholds, configured_mass=self.configured_mass,
-                            settings=HealthSettings(
-                                discrepancy_warn=self.settings.discrepancy_warn,
-                                payload_min_change=self.settings.payload_min_change,
-                                spring_warn_fraction=self.settings.spring_warn_fraction))
+        problem = ([HealthLine('WARN', f'payload not estimated: {self.problem}')]
+                   if self.problem and self.settings.payload_enabled else [])
+        return problem + health_lines(
+            self.last_estimate, joint_names=self.model.joint_names, thresholds=self.thresholds,
+            configured_mass=self.configured_mass, settings=HealthSettings(
+                discrepancy_warn=self.settings.discrepancy_warn,
+                payload_min_change=self.settings.payload_min_change,
+                spring_warn_fraction=self.settings.spring_warn_fraction))
+
+
+def _effort_model(model: BalanceModel, payload_link: str | None
+                  ) -> tuple[EffortModel, str | None]:
+    """The effort model on ``payload_link``, and why the payload cannot be estimated (or None).
+
+    Without a link, or on one that does not move, the model's last body stands in (its payload
+    columns unused): the discrepancy and the springs are checked all the same.
+    """
+    last = model.robot.body_link(model.robot.tree.body_count - 1)
+    if payload_link is None:
+        return EffortModel(model, last), 'payload.link is empty'
+    try:
+        return EffortModel(model, payload_link), None
+    except ModelError as err:
+        return EffortModel(model, last), str(err)
 
 
 def _agrees(mass: float, com: Sequence[float], payload: Any,

@@ -23,6 +23,8 @@ compute. The node is given ``payload.link`` only, never the mass:
   the centre of mass, the node's payload follows it, and the pose then holds within 1e-3 rad;
 - a spring at 80 % of its stiffness in MuJoCo: a diagnostics WARN naming it at 0.80 +- 0.02;
 - joint states without effort change nothing: no discrepancy, no estimate, the same command.
+- with ``auto_retune`` an applied payload starts the re-tune; the model check's parameters are
+  refused in one line naming them, set at run time; a payload link nothing moves is said.
 """
 
 from __future__ import annotations
@@ -166,3 +168,19 @@ def test_a_payload_link_that_does_not_move_is_said_not_estimated(ur5):
         report = feedforward.node.publish_diagnostics()
     assert report.level_name == 'WARN', report.message
     assert "payload not estimated: payload link 'base_link' does not move" in report.message
+
+
+def test_an_applied_payload_starts_the_auto_retune(ur5):
+    with _feedforward(ur5, **{'payload.link': LINK, 'payload_estimation.enabled': True,
+                              'payload_estimation.apply': True,
+                              'auto_retune': True}) as feedforward:
+        _run(ur5, feedforward, Sines(READY), duration_s=8.0, events=[PAYLOAD])
+        retunes = feedforward.node.retunes
+        assert feedforward.graph.spin_until(
+            lambda: retunes.last is not None and not retunes.running, timeout_s=60.0)
+        applied = feedforward.node.model.robot.payload
+    assert applied.mass == pytest.approx(2.0, rel=0.03)
+    # the automatic re-tune ran for the applied payload; the UR5 example's springs have no
+    # adjustable parameters, so it says so and keeps them (shown in diagnostics)
+    assert retunes.auto_failure == retunes.last.message
+    assert retunes.last.message.startswith('no spring has adjustable parameters')

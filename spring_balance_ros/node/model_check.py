@@ -26,7 +26,7 @@ differs from the model's payload by more than ``payload_estimation.min_change`` 
 once by :meth:`take_payload_change` (the node applies it, and re-tunes if it does on payload
 changes). Joint states without effort change nothing.
 
-Parameters (:data:`PARAMETERS`; the node declares them): ``discrepancy.warn``,
+Parameters (in the node's one table, ``params.MODEL_CHECK_PARAMETERS``): ``discrepancy.warn``,
 ``payload_estimation.enabled``, ``payload_estimation.apply``, ``payload_estimation.min_change``,
 ``spring_estimation.enabled``, ``spring_estimation.warn_fraction``.
 """
@@ -34,90 +34,50 @@ Parameters (:data:`PARAMETERS`; the node declares them): ``discrepancy.warn``,
 from __future__ import annotations
 
 from array import array
+from collections import deque
 from dataclasses import dataclass, field
 import math
 from typing import Any, Mapping, Sequence
 
 from geometry_msgs.msg import InertiaStamped
 import numpy as np
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType
 from sensor_msgs.msg import JointState
 
 from spring_balance_ros.core.balance import BalanceModel
+from spring_balance_ros.core.errors import ModelError
 from spring_balance_ros.core.robot import Payload
 from spring_balance_ros.identification import (
     discrepancy_thresholds, EffortModel, Estimate, EstimatorSettings, health_lines, HealthLine,
     HealthSettings, ModelEstimator)
 from spring_balance_ros.identification.filters import CausalDerivative
+from spring_balance_ros.node import parameters as params
 
-DISCREPANCY_WARN = 'discrepancy.warn'
-PAYLOAD_ENABLED = 'payload_estimation.enabled'
-PAYLOAD_APPLY = 'payload_estimation.apply'
-PAYLOAD_MIN_CHANGE = 'payload_estimation.min_change'
-SPRING_ENABLED = 'spring_estimation.enabled'
-SPRING_WARN_FRACTION = 'spring_estimation.warn_fraction'
+DISCREPANCY_WARN = params.DISCREPANCY_WARN
+PAYLOAD_ENABLED = params.PAYLOAD_ESTIMATION_ENABLED
+PAYLOAD_APPLY = params.PAYLOAD_ESTIMATION_APPLY
+PAYLOAD_MIN_CHANGE = params.PAYLOAD_ESTIMATION_MIN_CHANGE
+SPRING_ENABLED = params.SPRING_ESTIMATION_ENABLED
+SPRING_WARN_FRACTION = params.SPRING_ESTIMATION_WARN_FRACTION
 EFFORT_DISCREPANCY_TOPIC = '~/effort_discrepancy'
 PAYLOAD_ESTIMATE_TOPIC = '~/payload_estimate'
 DEFAULT_ESTIMATE_RATE_HZ = 4.0
 #: A payload estimate is applied only when its standard errors are below these.
 APPLY_MASS_SE_KG = 0.05
 APPLY_COM_SE_M = 0.01
-
-
-@dataclass(frozen=True)
-class ModelCheckParameter:
-    """One ROS parameter of the model check: name, default, description, range."""
-
-    name: str
-    default: Any
-    type_: int
-    description: str
-    float_range: tuple[float, float] | None = None
-    constraints: str = ''
-
-    def descriptor(self) -> ParameterDescriptor:
-        descriptor = ParameterDescriptor(name=self.name, type=self.type_,
-                                         description=self.description,
-                                         additional_constraints=self.constraints)
-        if self.float_range is not None:
-            descriptor.floating_point_range = [FloatingPointRange(
-                from_value=self.float_range[0], to_value=self.float_range[1], step=0.0)]
-        return descriptor
-
-
-PARAMETERS: tuple[ModelCheckParameter, ...] = (
-    ModelCheckParameter(
-        DISCREPANCY_WARN, [0.0], ParameterType.PARAMETER_DOUBLE_ARRAY,
-        'WARN when the 1 s RMS of measured - expected effort of a joint exceeds this (N m, N '
-        'for prismatic joints): one value for all joints or one per model joint; 0 means 3 % '
-        "of the joint's URDF effort limit (1 N m without one).",
-        constraints='1 or n finite numbers >= 0'),
-    ModelCheckParameter(
-        PAYLOAD_ENABLED, False, ParameterType.PARAMETER_BOOL,
-        'Identify the mass and centre of mass of a payload on payload.link from the measured '
-        'efforts; publish ~/payload_estimate once the motion identifies it.'),
-    ModelCheckParameter(
-        PAYLOAD_APPLY, False, ParameterType.PARAMETER_BOOL,
-        'Let the model follow a confident payload estimate (the feed-forward then includes it, '
-        'and a re-tune runs when the node re-tunes on payload changes).'),
-    ModelCheckParameter(
-        PAYLOAD_MIN_CHANGE, 0.1, ParameterType.PARAMETER_DOUBLE,
-        'kg: an estimate is applied, and WARNed about when not applied, only when it differs '
-        "from the model's payload mass by more than this.", float_range=(0.0, 1000.0)),
-    ModelCheckParameter(
-        SPRING_ENABLED, False, ParameterType.PARAMETER_BOOL,
-        "Estimate each spring's stiffness scale k_estimated / k_config (zero-free-length and "
-        'linear springs) from the same least squares.'),
-    ModelCheckParameter(
-        SPRING_WARN_FRACTION, 0.1, ParameterType.PARAMETER_DOUBLE,
-        'WARN when a stiffness scale is off 1 by more than this fraction.',
-        float_range=(0.0, 10.0)),
-)
+#: ... and when the estimates of the last ``seconds`` (stamp time) all agree with it within
+#: ``mass_fraction`` of the mass and ``com_m``. Coarse: a payload that differs from the model's
+#: by more than ``payload_estimation.min_change``; the standard errors of the first second of
+#: motion are small but its estimate still moves (1.98 kg at [0, 0.093, 0] m where 2 kg at
+#: [0, 0.1, 0] m was, in the UR5 sim: 8e-3 rad of sag). Fine: a longer-stable estimate that
+#: differs from the model's payload by more than its own tolerance refines it (0.1 % of 2 kg is
+#: 2.5e-4 rad of sag there).
+COARSE = (2.0, 0.01, 0.002)
+FINE = (5.0, 0.001, 0.001)
 
 
 @dataclass(frozen=True)
 class ModelCheckSettings:
-    """The parameters' values (see :data:`PARAMETERS`)."""
+    """The parameters' values (``params.MODEL_CHECK_PARAMETERS``, declared by the node)."""
 
     discrepancy_warn: tuple[float, ...] = (0.0,)
     payload_enabled: bool = False
@@ -131,7 +91,8 @@ class ModelCheckSettings:
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any], *, joints: int) -> ModelCheckSettings:
         """Settings from parameter values by name (defaults for missing ones); ValueError."""
-        get = {item.name: values.get(item.name, item.default) for item in PARAMETERS}
+        get = {name: values.get(name, params.SPECS_BY_NAME[name].default)
+               for name in params.MODEL_CHECK_PARAMETERS}
         warn = tuple(float(value) for value in get[DISCREPANCY_WARN])
         if len(warn) not in (1, joints) or not all(math.isfinite(v) and v >= 0 for v in warn):
             raise ValueError(f'{DISCREPANCY_WARN} must be 1 or {joints} finite numbers >= 0, '
@@ -145,6 +106,16 @@ class ModelCheckSettings:
                    payload_min_change=float(get[PAYLOAD_MIN_CHANGE]),
                    spring_enabled=bool(get[SPRING_ENABLED]),
                    spring_warn_fraction=float(get[SPRING_WARN_FRACTION]))
+
+    @classmethod
+    def from_settings(cls, settings: params.NodeSettings) -> ModelCheckSettings:
+        """The model check's part of the node's (validated) settings."""
+        return cls(discrepancy_warn=settings.discrepancy_warn,
+                   payload_enabled=settings.payload_estimation_enabled,
+                   payload_apply=settings.payload_estimation_apply,
+                   payload_min_change=settings.payload_estimation_min_change,
+                   spring_enabled=settings.spring_estimation_enabled,
+                   spring_warn_fraction=settings.spring_estimation_warn_fraction)
 
 
 class ModelCheck:
@@ -177,14 +148,20 @@ class ModelCheck:
         self._pending: Payload | None = None
         self.set_model(model, payload_link)
 
+    def configure(self, settings: ModelCheckSettings) -> None:
+        """Take new settings (a parameter change); the estimates start over if they differ."""
+        if settings != self.settings:
+            self.settings = settings
+            self.set_model(self.model, self.payload_link)
+
     def set_model(self, model: BalanceModel, payload_link: str | None) -> None:
         """Start over on a new model (a payload applied, a new config): the estimates reset."""
         settings = self.settings
         self.model = model
         self.payload_link = payload_link
-        link = payload_link or model.robot.body_link(model.robot.tree.body_count - 1)
-        estimate_payload = settings.payload_enabled and payload_link is not None
-        self.estimator = ModelEstimator(EffortModel(model, link), settings=EstimatorSettings(
+        effort_model, self.problem = _effort_model(model, payload_link)
+        estimate_payload = settings.payload_enabled and self.problem is None
+        self.estimator = ModelEstimator(effort_model, settings=EstimatorSettings(
             payload=estimate_payload, springs=settings.spring_enabled,
             window_s=settings.estimator.window_s, block_s=settings.estimator.block_s,
             min_excitation=settings.estimator.min_excitation,
@@ -198,6 +175,7 @@ class ModelCheck:
         self._message = JointState()
         self._message.name = list(model.joint_names)
         self._next_estimate = -math.inf
+        self._recent: deque[tuple[float, float, tuple[float, ...]]] = deque()
         self.last_estimate = None
 
     @property
@@ -233,6 +211,7 @@ class ModelCheck:
         self.last_estimate = estimate
         payload = estimate.payload
         if not estimate.identified or payload is None:
+            self._recent.clear()
             return
         message = InertiaStamped()
         message.header.stamp.sec, message.header.stamp.nanosec = divmod(int(stamp_ns),
@@ -242,11 +221,39 @@ class ModelCheck:
         com = [0.0 if math.isnan(value) else float(value) for value in payload.com]
         message.inertia.com.x, message.inertia.com.y, message.inertia.com.z = com
         self.payload_publisher.publish(message)
-        confident = (payload.mass_se < APPLY_MASS_SE_KG and not math.isnan(payload.com[0])
-                     and max(payload.com_se) < APPLY_COM_SE_M)
-        if (self.settings.payload_apply and confident
-                and abs(payload.mass - self.configured_mass) > self.settings.payload_min_change):
+        if not self.settings.payload_apply or not self._confident(payload):
+            self._recent.clear()
+            return
+        recent = self._recent
+        time_s = stamp_ns * 1e-9
+        recent.append((time_s, float(payload.mass), tuple(payload.com)))
+        while recent[0][0] < time_s - FINE[0] - 1.0:
+            recent.popleft()
+        model = self.model.robot.payload
+        change = abs(payload.mass - self.configured_mass) > self.settings.payload_min_change
+        if change and self._stable(time_s, payload, COARSE):
             self._pending = payload.as_payload()
+        elif (model is not None and model.mass > self.settings.payload_min_change
+              and self._stable(time_s, payload, FINE)
+              and not _agrees(model.mass, model.com, payload, FINE)):
+            self._pending = payload.as_payload()
+
+    @staticmethod
+    def _confident(payload: Any) -> bool:
+        return (payload.mass_se < APPLY_MASS_SE_KG and not math.isnan(payload.com[0])
+                and max(payload.com_se) < APPLY_COM_SE_M)
+
+    def _stable(self, time_s: float, payload: Any, tolerance: tuple[float, float, float]
+                ) -> bool:
+        """The estimates of the last ``seconds`` all agree with ``payload``.
+
+        ``|m - m_k| <= f m`` and ``|c - c_k|_inf <= d`` for every estimate ``k`` in the span.
+        """
+        seconds = tolerance[0]
+        span = [(mass, com) for stamp, mass, com in self._recent if stamp >= time_s - seconds]
+        if self._recent[0][0] > time_s - seconds:
+            return False  # not confident for long enough yet
+        return all(_agrees(mass, com, payload, tolerance) for mass, com in span)
 
     def take_payload_change(self) -> Payload | None:
         """The payload the model should follow now (once; None when there is none)."""
@@ -257,9 +264,34 @@ class ModelCheck:
         """The model check's diagnostics lines, WARNs first (none before the first estimate)."""
         if self.last_estimate is None:
             return []
-        return health_lines(self.last_estimate, joint_names=self.model.joint_names,
-                            thresholds=self.thresholds, configured_mass=self.configured_mass,
-                            settings=HealthSettings(
-                                discrepancy_warn=self.settings.discrepancy_warn,
-                                payload_min_change=self.settings.payload_min_change,
-                                spring_warn_fraction=self.settings.spring_warn_fraction))
+        problem = ([HealthLine('WARN', f'payload not estimated: {self.problem}')]
+                   if self.problem and self.settings.payload_enabled else [])
+        return problem + health_lines(
+            self.last_estimate, joint_names=self.model.joint_names, thresholds=self.thresholds,
+            configured_mass=self.configured_mass, settings=HealthSettings(
+                discrepancy_warn=self.settings.discrepancy_warn,
+                payload_min_change=self.settings.payload_min_change,
+                spring_warn_fraction=self.settings.spring_warn_fraction))
+
+
+def _effort_model(model: BalanceModel, payload_link: str | None
+                  ) -> tuple[EffortModel, str | None]:
+    """The effort model on ``payload_link``, and why the payload cannot be estimated (or None).
+
+    Without a link, or on one that does not move, the model's last body stands in (its payload
+    columns unused): the discrepancy and the springs are checked all the same.
+    """
+    last = model.robot.body_link(model.robot.tree.body_count - 1)
+    if payload_link is None:
+        return EffortModel(model, last), 'payload.link is empty'
+    try:
+        return EffortModel(model, payload_link), None
+    except ModelError as err:
+        return EffortModel(model, last), str(err)
+
+
+def _agrees(mass: float, com: Sequence[float], payload: Any,
+            tolerance: tuple[float, float, float]) -> bool:
+    """``mass`` and ``com`` within ``tolerance`` (seconds, mass fraction, m) of ``payload``."""
+    return (abs(mass - payload.mass) <= tolerance[1] * abs(payload.mass)
+            and max(abs(a - b) for a, b in zip(com, payload.com)) <= tolerance[2])

@@ -180,7 +180,12 @@ def test_an_applied_payload_starts_the_auto_retune(ur5):
             lambda: retunes.last is not None and not retunes.running, timeout_s=60.0)
         applied = feedforward.node.model.robot.payload
     assert applied.mass == pytest.approx(2.0, rel=0.03)
-    # the automatic re-tune ran for the applied payload; the UR5 example's springs have no
-    # adjustable parameters, so it says so and keeps them (shown in diagnostics)
-    assert retunes.auto_failure == retunes.last.message
-    assert retunes.last.message.startswith('no spring has adjustable parameters')
+    # the automatic re-tune ran for the applied payload: the UR5 example's springs slide on
+    # rails, and the re-tune lowered the residual under the estimated payload
+    assert retunes.auto_failure is None
+    outcome = retunes.last
+    assert outcome.success and outcome.message.startswith('re-tuned for payload'), outcome
+    assert outcome.result.payload.mass == pytest.approx(applied.mass)
+    reached = outcome.result.reached
+    assert np.all(outcome.result.max_abs_residual_after[reached]
+                  <= outcome.result.max_abs_residual_before[reached])

@@ -171,6 +171,19 @@ def test_retune_without_improvement_exits_2_and_writes_nothing(cli, tmp_path):
     assert not out.exists()
 
 
+def test_a_worse_residual_within_the_tolerance_is_no_success(cli, tmp_path):
+    """A payload on the base moves no torque the rails can answer: any move is no better.
+
+    Within a generous tolerance the re-tune must still not swap in springs that leave a larger
+    residual than the springs in use (exit 2, nothing written).
+    """
+    out = tmp_path / 'out.yaml'
+    code, _, err = cli('retune', str(UR5), '--payload-mass', '1.0', '--payload-link',
+                       'base_link', '--tolerance', '0.5', '-o', str(out))
+    assert code == 2 and 'no improvement' in err, err
+    assert not out.exists()
+
+
 def test_tolerance_turns_a_miss_into_exit_2(cli, tmp_path):
     code, _, err = cli('retune', str(UR5), '--payload-mass', '1.0', '--payload-link',
                        'wrist_3_link', '--tolerance', '0.01')

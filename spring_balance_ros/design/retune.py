@@ -169,11 +169,14 @@ class RetuneResult:
 
     @property
     def carried_at_most(self) -> np.ndarray:
-        """``1 - floor / peak g`` at the reached joints; elsewhere what is carried (no change)."""
+        """``1 - floor / peak g`` at the reached joints; elsewhere what is carried (no change).
+
+        The floor is certified by witness poses that the residual after is taken over, so
+        ``carried_after <= carried_at_most`` holds for a true floor; it is not forced here.
+        """
         floor = self.floor if self.floor is not None else np.zeros_like(self._gravity)
         reached = self._reached
-        return np.where(reached, _share(np.minimum(floor, self.max_abs_residual_after),
-                                        self._gravity), self.carried_before)
+        return np.where(reached, _share(floor, self._gravity), self.carried_before)
 
     @property
     def _gravity(self) -> np.ndarray:
@@ -409,11 +412,13 @@ def _judge(problem: DesignProblem, parameters: Sequence[Any], solved: SolveResul
     worst_before = float(np.max(residual_before[reached], initial=0.0))
     worst_after = float(np.max(residual_after[reached], initial=0.0))
     improved = worst_after < worst_before * (1.0 - IMPROVEMENT)
+    # never a worse residual: within a tolerance or already negligible, it must not grow
+    not_worse = worst_after <= worst_before
     if tolerance is not None:
-        feasible = worst_after <= tolerance
+        feasible = not_worse and worst_after <= tolerance
     else:
-        feasible = improved or worst_after <= DEFAULT_RELATIVE_TOLERANCE * max(
-            1.0, float(gravity.max(initial=0.0)))
+        feasible = improved or (not_worse and worst_after <= DEFAULT_RELATIVE_TOLERANCE * max(
+            1.0, float(gravity.max(initial=0.0))))
     return _Verdict(residual_before=residual_before, residual_after=residual_after,
                     gravity=gravity, floor=np.where(floor.spanned, floor.floor, residual_after),
                     reached=reached, improved=improved, feasible=feasible)

@@ -57,8 +57,21 @@ AXES = ('x', 'y', 'z')
 Bounds = Mapping[str, tuple[float, float]]
 
 
+def _decimals(step: float) -> int:
+    """Decimal places of ``step`` (4 for 0.1 mm in m): a multiple of it is written with these."""
+    return max(0, -math.floor(math.log10(step) + 1e-9))
+
+
 def round_within(value: float, step: float, bounds: tuple[float, float] | None = None) -> float:
-    """``value`` to a multiple of ``step``, inside ``bounds`` if it was inside (module doc)."""
+    """``value`` to a multiple of ``step``, inside ``bounds`` if it was inside (module doc).
+
+    The multiple is written with ``step``'s decimals (``51.9``, not ``51.900000000000006``).
+    """
+    result = _round_within(value, step, bounds)
+    return round(result, _decimals(step)) if result != value else result
+
+
+def _round_within(value: float, step: float, bounds: tuple[float, float] | None) -> float:
     nearest = step * round(value / step)
     if bounds is None:
         return nearest
@@ -82,8 +95,9 @@ def _rounded_attachment(attachment: Attachment, key: str, distance: str,
         point = tuple(round_within(float(value), POINT_STEP_M, bounds.get(f'{key}.{axis}'))
                       for axis, value in zip(AXES, attachment.point))
         if radius is not None and math.hypot(*attachment.point) <= radius < math.hypot(*point):
-            point = tuple(math.copysign(POINT_STEP_M * math.floor(abs(value) / POINT_STEP_M),
-                                        value) for value in attachment.point)
+            point = tuple(round(math.copysign(POINT_STEP_M * math.floor(abs(value) / POINT_STEP_M),
+                                              value), _decimals(POINT_STEP_M))
+                          for value in attachment.point)
         return replace(attachment, point=point)
     return replace(attachment, distance=round_within(float(attachment.distance), POINT_STEP_M,
                                                      bounds.get(distance)))
@@ -96,7 +110,12 @@ def _rounded_rail(attachment: Attachment, rail: Rail) -> tuple[Attachment, Rail]
     delta = rounded_low - low
     point = tuple(float(value) - delta * float(unit)
                   for value, unit in zip(attachment.point, rail.along))
-    return replace(attachment, point=point), rail.moved(-delta)
+    moved = rail.moved(-delta)
+    # float noise off the ends (-0.06759999999999998 -> -0.0676), never a real change of travel
+    travel = tuple(round(end, _decimals(POINT_STEP_M))
+                   if abs(round(end, _decimals(POINT_STEP_M)) - end) < 1e-12 else end
+                   for end in moved.travel)
+    return replace(attachment, point=point), replace(moved, travel=travel)
 
 
 def _rounded_side(spring: Spring, side: str, bounds: Bounds, radius: float | None

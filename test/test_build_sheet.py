@@ -177,8 +177,8 @@ def test_a_point_on_a_rail_rounds_its_slider_setting_and_stays_on_the_rail():
 
 def test_rounded_values_are_written_without_float_tails():
     """51.9 N/m and 0.0871 m, as a workshop writes them: the YAML shows no 51.900000000000006."""
-    spring = Spring('s1', ZeroFreeLength(51.9000001), Attachment('a', point=(0.08709999, 0.0,
-                                                                               0.1)),
+    spring = Spring('s1', ZeroFreeLength(51.9000001),
+                    Attachment('a', point=(0.08709999, 0.0, 0.1)),
                     Attachment('b', distance=0.0870969, angle_deg=0.0))
     (rounded,) = rounded_springs([spring])
     assert repr(rounded.law.stiffness) == '51.9'

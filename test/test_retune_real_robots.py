@@ -145,7 +145,7 @@ def test_panda_retune_lowers_joints_2_and_4_towards_the_floor(cli, tmp_path):
     """1 kg on panda_link8: joints 2 and 4 lowered, but not halved.
 
     Halving is out of reach for springs on links 1-4: the floor (the wrist's gravity spread)
-    is 4.6 N m at joint 4, against 7.1 N m before; the report's ``carried_at_most`` says so.
+    is 4.4 N m at joint 4, against 7.1 N m before; the report's ``carried_at_most`` says so.
     """
     out = tmp_path / 'out.yaml'
     result = run_retune(cli, PANDA, 'panda_link8', out)

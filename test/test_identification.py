@@ -121,6 +121,31 @@ def test_the_windowed_rms_forgets_what_left_the_window():
     assert monitor.rms().max() < 0.5
 
 
+def test_the_windowed_rms_starts_again_when_time_goes_back():
+    """2 s of 10 N m at t = 100 s, then a restarted clock with zeros: no stale 10 N m."""
+    monitor = DiscrepancyMonitor(1)
+    for k in range(2000):
+        monitor.update(100.0 + k * 1e-3, np.array([10.0]))
+    for k in range(3000):
+        monitor.update(k * 1e-3, np.zeros(1))
+    np.testing.assert_allclose(monitor.rms(), [0.0])
+
+
+def test_the_estimator_forgets_a_window_from_the_future(ur5):
+    """A payload seen at t = 100-130 s, then the clock restarts with no payload: no payload."""
+    times = np.arange(0.0, 30.0, 4e-3)
+    q, v, a = _motion(times)
+    loaded = _efforts(ur5, Payload(LINK, 2.0, (0.0, 0.1, 0.0)), {}, q, v, a)
+    bare = _efforts(ur5, None, {}, q, v, a)
+    estimator = ModelEstimator(EffortModel(ur5, LINK), settings=EstimatorSettings(springs=False))
+    for time_s, qk, vk, effort in zip(100.0 + times, q, v, loaded):
+        estimator.update(time_s, qk, vk, effort)
+    assert estimator.estimate().payload.mass == pytest.approx(2.0, rel=0.03)
+    for time_s, qk, vk, effort in zip(times, q, v, bare):
+        estimator.update(time_s, qk, vk, effort)
+    assert abs(estimator.estimate().payload.mass) < 0.06
+
+
 def _motion(times):
     """Slow sinusoids about a pose, as the sim's: positions, velocities, accelerations."""
     pose = np.array([0.0, -1.2, 1.8, -1.6, 1.57, 0.0])

@@ -61,12 +61,23 @@ class DiscrepancyMonitor:
     def update(self, time_s: float, discrepancy: np.ndarray) -> None:
         """Add one sample's discrepancy (N m per joint) taken at ``time_s``."""
         if not self._block_start <= time_s:  # the first sample, or time went back
-            self._block_start = time_s
+            self._restart(time_s)
         elif time_s - self._block_start >= self.settings.block_s:
             self._close_block(time_s)
         self._squares += np.square(discrepancy)
         self._count += 1
         self.last = np.array(discrepancy, dtype=float)
+
+    def _restart(self, time_s: float) -> None:
+        """Start a new window at ``time_s``.
+
+        When time goes back (a restarted sim, a looped bag) the blocks before carry stamps from
+        the future, which would never age out.
+        """
+        self._blocks.clear()
+        self._squares[:] = 0.0
+        self._count = 0
+        self._block_start = time_s
 
     def _close_block(self, time_s: float) -> None:
         self._blocks.append((time_s, self._squares.copy(), self._count))

@@ -268,7 +268,11 @@ class ModelEstimator:
             columns = np.hstack((terms.payload, terms.springs))
         else:
             columns = terms.payload if self.settings.payload else terms.springs
-        if not self._block_start <= stamp:
+        if not self._block_start <= stamp:  # the first sample, or time went back
+            if self._blocks or self._current.samples:  # blocks from the future never age out
+                self._blocks.clear()
+                self._current = _Sums(self._current.right.size)
+                self._block_error = 0.0
             self._block_start = stamp
         elif stamp - self._block_start >= self.settings.block_s:
             self._close_block(stamp)

@@ -202,6 +202,8 @@ class ModelCheck:
                 int(stamp_ns), 1_000_000_000)
             message.effort = array('d', discrepancy.tobytes())
             self.discrepancy_publisher.publish(message)
+        if time_s < self._next_estimate - 1.0 / self.settings.estimate_rate_hz:
+            self._next_estimate = -math.inf  # time went back (a restarted sim, a looped bag)
         if time_s >= self._next_estimate:
             self._next_estimate = time_s + 1.0 / self.settings.estimate_rate_hz
             self._take_estimate(stamp_ns)

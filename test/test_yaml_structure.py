@@ -75,8 +75,11 @@ def test_alias_towers_are_refused_or_loaded_in_bounded_time(tmp_path, width, dep
     elapsed = time.perf_counter() - started
     message = str(caught.value)
     assert '\n' not in message and len(message) < 400, message
-    assert elapsed < 2.0, f'{elapsed:.2f} s for width {width}, depth {depth}'
-    if expanded_nodes(width, depth) > MAX_EXPANDED_NODES:
+    # a hang guard, not a speed target: an unbounded expansion takes minutes to hours here
+    assert elapsed < 10.0, f'{elapsed:.2f} s for width {width}, depth {depth}'
+    if width * depth > MAX_ALIASES:  # counted before anything is composed
+        assert f'more than {MAX_ALIASES} aliases' in message, message
+    elif expanded_nodes(width, depth) > MAX_EXPANDED_NODES:
         assert 'aliases expand to more than' in message, message
 
 

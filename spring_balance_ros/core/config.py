@@ -21,7 +21,7 @@ errors, so a typo is never silently ignored.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, MISSING, replace
 import math
 import os
 from pathlib import Path
@@ -37,7 +37,7 @@ from spring_balance_ros.core.packages import is_package_uri, resolve_package_uri
 from spring_balance_ros.core.robot import DEFAULT_GRAVITY, Payload, Robot
 from spring_balance_ros.core.split import SPLIT_GROUND_RULES
 from spring_balance_ros.core.springs import (
-    ConstantForce, law_to_dict, LAWS, Linear, Pneumatic, SpringLaw, ZeroFreeLength)
+    adjustable_law_fields, law_fields, law_to_dict, LAWS, SpringLaw)
 from spring_balance_ros.core.text_input import load_yaml_file
 from spring_balance_ros.core.validation import (
     MIN_GRAVITY, parse_float, quantity_error, short_repr)
@@ -46,16 +46,8 @@ TOP_LEVEL_KEYS = ('robot', 'workspace', 'payload', 'springs')
 ROBOT_KEYS = ('urdf', 'base_link', 'gravity', 'link_lengths', 'distal_joints', 'tips', 'hold',
               'split_ground')
 PAYLOAD_KEYS = ('link', 'mass', 'com')
-LAW_FIELDS: dict[str, tuple[tuple[str, ...], tuple[str, ...]]] = {
-    # law: (required, optional)
-    'zero_free_length': (('stiffness',), ()),
-    'linear': (('stiffness', 'free_length'), ('preload',)),
-    'constant_force': (('force',), ()),
-    'pneumatic': (('area', 'aux_volume', 'charge_pressure', 'reference_length'),
-                  ('polytropic_index', 'acts')),
-}
-ADJUSTABLE_FIELDS = ('a', 'b', 'alpha_deg', 'beta_deg', 'proximal.point', 'distal.point',
-                     'stiffness', 'force', 'free_length', 'preload', 'charge_pressure')
+ADJUSTABLE_FIELDS = ('a', 'b', 'alpha_deg', 'beta_deg', 'proximal.point',
+                     'distal.point') + adjustable_law_fields()
 
 
 @dataclass(frozen=True)
@@ -313,24 +305,16 @@ def _parse_attachment(source: str, where: str, raw: Any, side: str) -> Attachmen
                       angle_deg=fields.number(angle, default=0.0, kind='angle_deg'))
 
 
-def _parse_law(fields: _Fields, law: str) -> SpringLaw:
-    if law == 'zero_free_length':
-        return ZeroFreeLength(fields.number('stiffness', kind='stiffness'))
-    if law == 'linear':
-        return Linear(fields.number('stiffness', kind='stiffness'),
-                      fields.number('free_length', kind='distance'),
-                      fields.number('preload', default=0.0, kind='force'))
-    if law == 'constant_force':
-        return ConstantForce(fields.number('force', kind='force'))
-    return Pneumatic(
-        area=fields.number('area', kind='area'),
-        aux_volume=fields.number('aux_volume', kind='volume'),
-        charge_pressure=fields.number('charge_pressure', kind='pressure'),
-        reference_length=fields.number('reference_length', kind='distance'),
-        polytropic_index=fields.number('polytropic_index', default=1.0,
-                                       kind='polytropic_index'),
-        acts=fields.string('acts', default='push', choices=('push', 'pull')),
-    )
+def _parse_law(fields: _Fields, law_class: type) -> SpringLaw:
+    """The law from its fields, read in the order its schema (``springs.LawField``) declares."""
+    values: dict[str, Any] = {}
+    for item, schema in law_fields(law_class):
+        default = None if item.default is MISSING else item.default
+        values[item.name] = (fields.number(item.name, default=default, kind=schema.quantity)
+                             if schema.is_number
+                             else fields.string(item.name, default=default,
+                                                choices=schema.choices))
+    return law_class(**values)
 
 
 def _parse_spring(source: str, index: int, raw: Any) -> Spring:
@@ -339,17 +323,17 @@ def _parse_spring(source: str, index: int, raw: Any) -> Spring:
     if not isinstance(raw, Mapping):
         raise ConfigError(f'{source}: {where}: must be a mapping, got {type(raw).__name__}')
     law_name = raw.get('law', 'zero_free_length')
-    if not isinstance(law_name, str) or law_name not in LAW_FIELDS:
-        raise ConfigError(f'{source}: {where}: law: must be one of {", ".join(LAW_FIELDS)}, '
+    if not isinstance(law_name, str) or law_name not in LAWS:
+        raise ConfigError(f'{source}: {where}: law: must be one of {", ".join(LAWS)}, '
                           f'got {short_repr(law_name)}')
-    required, optional = LAW_FIELDS[law_name]
-    fields = _Fields(source, where, raw,
-                     ('name', 'law', 'proximal', 'distal', 'adjustable') + required + optional)
+    law_class = LAWS[law_name]
+    fields = _Fields(source, where, raw, ('name', 'law', 'proximal', 'distal', 'adjustable')
+                     + tuple(item.name for item, _ in law_fields(law_class)))
     spring_name = fields.string('name')
     for side in ('proximal', 'distal'):
         if not fields.has(side):
             raise fields.error(side, 'missing')
-    law = _parse_law(fields, law_name)
+    law = _parse_law(fields, law_class)
     proximal = _parse_attachment(source, f'{where}.proximal', raw['proximal'], 'proximal')
     distal = _parse_attachment(source, f'{where}.distal', raw['distal'], 'distal')
     adjustable = _parse_adjustable(fields, raw.get('adjustable', []), proximal, distal)

@@ -21,23 +21,29 @@ tension alone, and ``rate`` is the local stiffness ``dT/dl``. These are the only
 laws: the config loader, the torque evaluation and the balancers of Quaglia and Yin 2015
 (``spring_balance_ros.balancers``) all use them.
 
-Fields are checked when a law is built, with the rules of the config loader (docs/config.md),
-and stored as floats; a bad field raises :class:`SpringLawError`.
+Each law declares its schema once, here: every field carries a :class:`LawField` in its dataclass
+metadata (its quantity kind in ``core.validation.QUANTITIES``, hence its unit and sane range;
+whether ``adjustable`` lists, re-tuning and design may vary it; its default design bounds), and
+the class declares its capabilities (``has_stiffness``, ``is_zero_free_length``). The config
+loader and ``design.parameters`` read these; adding a law is one class here plus docs
+(docs/config.md, "Adding a spring law"). Fields are checked when a law is built and stored as
+floats; a bad field raises :class:`SpringLawError`.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, Field, field, fields, MISSING
 import math
-from typing import ClassVar, Union
+from typing import Any, ClassVar, Union
 
 import numpy as np
 
 from spring_balance_ros.core.errors import ConfigError, SpringBalanceError
-from spring_balance_ros.core.validation import short_repr, strict_number
+from spring_balance_ros.core.validation import QUANTITIES, short_repr, strict_number
 
 ACTS = ('push', 'pull')
 """The ways a pneumatic spring can act on its two points."""
+MIN_STIFFNESS = 1e-6  # N/m: "positive stiffness", the lowest stiffness a design may choose
 
 
 class SpringLawError(ConfigError):
@@ -78,23 +84,87 @@ def check_number(name: str, value: object, *, positive: bool = False,
     return number
 
 
-def _check_fields(law: object, **rules: dict[str, object]) -> None:
-    """Check and store (as floats) the named fields of a frozen law dataclass."""
+@dataclass(frozen=True)
+class LawField:
+    """The schema of one field of a spring law (kept in the dataclass field's metadata).
+
+    Attributes
+    ----------
+    quantity
+        Its kind in ``core.validation.QUANTITIES`` (the config loader's range and unit check).
+    positive, minimum
+        The law's own rule, checked when the law is built (``check_number``).
+    adjustable
+        Whether a config ``adjustable`` list, a re-tune and a design may vary it.
+    design_bounds
+        Its default bounds as a design parameter (``design.parameters.default_bounds``).
+    choices
+        For a text field: the values it may take (it is then not a number).
+    """
+
+    quantity: str = 'any'
+    positive: bool = False
+    minimum: float | None = None
+    adjustable: bool = False
+    design_bounds: tuple[float, float] = (-math.inf, math.inf)
+    choices: tuple[str, ...] | None = None
+
+    @property
+    def unit(self) -> str:
+        """The field's unit (``'N/m'``), from its quantity."""
+        return QUANTITIES[self.quantity].unit
+
+    @property
+    def is_number(self) -> bool:
+        return self.choices is None
+
+
+def law_field(default: Any = MISSING, **schema: Any) -> Any:
+    """A dataclass field of a law, with its :class:`LawField` (``schema``) as metadata."""
+    return field(default=default, metadata={'law_field': LawField(**schema)})
+
+
+def law_fields(law: object) -> tuple[tuple[Field[Any], LawField], ...]:
+    """The config fields of a law (class or instance), in order, with their schemas."""
+    return tuple((item, item.metadata['law_field']) for item in fields(law))  # type: ignore
+
+
+def number_fields(law: object) -> tuple[str, ...]:
+    """The names of a law's numeric fields (those a design parameter can name)."""
+    return tuple(item.name for item, schema in law_fields(law) if schema.is_number)
+
+
+def field_schema(law: object, name: str) -> LawField | None:
+    """The schema of the field ``name`` of ``law``, or None when the law has no such field."""
+    return next((schema for item, schema in law_fields(law) if item.name == name), None)
+
+
+def _check_fields(law: object) -> None:
+    """Check and store (as floats) the numeric fields of a frozen law dataclass."""
     kind = type(law).law  # type: ignore[attr-defined]
-    for field, rule in rules.items():
-        value = check_number(f'{kind} spring {field}', getattr(law, field), **rule)  # type: ignore
-        object.__setattr__(law, field, value)
+    for item, schema in law_fields(law):
+        value = getattr(law, item.name)
+        if schema.is_number:
+            value = check_number(f'{kind} spring {item.name}', value, positive=schema.positive,
+                                 minimum=schema.minimum)
+            object.__setattr__(law, item.name, value)
+        elif value not in schema.choices:  # type: ignore[operator]
+            choices = ' or '.join(repr(choice) for choice in schema.choices)  # type: ignore
+            raise SpringLawError(f'{kind} spring {item.name} must be {choices}, got {value!r}')
 
 
 @dataclass(frozen=True)
 class ZeroFreeLength:
     """Zero-free-length spring (the first two papers): T = k l, E = 1/2 k l^2, dT/dl = k."""
 
-    stiffness: float
+    stiffness: float = law_field(quantity='stiffness', positive=True, adjustable=True,
+                                 design_bounds=(MIN_STIFFNESS, math.inf))
     law: ClassVar[str] = 'zero_free_length'
+    has_stiffness: ClassVar[bool] = True
+    is_zero_free_length: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
-        _check_fields(self, stiffness={'positive': True})
+        _check_fields(self)
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         return self.stiffness * length
@@ -124,14 +194,17 @@ class Linear:
         F0 (N): the tension at ``free_length``.
     """
 
-    stiffness: float
-    free_length: float
-    preload: float = 0.0
+    stiffness: float = law_field(quantity='stiffness', positive=True, adjustable=True,
+                                 design_bounds=(MIN_STIFFNESS, math.inf))
+    free_length: float = law_field(quantity='distance', minimum=0.0, adjustable=True,
+                                   design_bounds=(0.0, math.inf))
+    preload: float = law_field(0.0, quantity='force', adjustable=True)
     law: ClassVar[str] = 'linear'
+    has_stiffness: ClassVar[bool] = True
+    is_zero_free_length: ClassVar[bool] = False  # even with F0 = k L0: the split asks the class
 
     def __post_init__(self) -> None:
-        _check_fields(self, stiffness={'positive': True}, free_length={'minimum': 0.0},
-                      preload={})
+        _check_fields(self)
 
     @property
     def zero_tension_length(self) -> float:
@@ -156,11 +229,13 @@ class ConstantForce:
     ``force`` F (N) is negative for a spring that pushes.
     """
 
-    force: float
+    force: float = law_field(quantity='force', adjustable=True, design_bounds=(0.0, math.inf))
     law: ClassVar[str] = 'constant_force'
+    has_stiffness: ClassVar[bool] = False
+    is_zero_free_length: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        _check_fields(self, force={})
+        _check_fields(self)
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         return np.full_like(np.asarray(length, dtype=float), self.force)
@@ -202,21 +277,20 @@ class Pneumatic:
         ``'push'`` (tension < 0) or ``'pull'``.
     """
 
-    area: float
-    aux_volume: float
-    charge_pressure: float
-    reference_length: float
-    polytropic_index: float = 1.0
-    acts: str = 'push'
+    area: float = law_field(quantity='area', positive=True, design_bounds=(1e-12, math.inf))
+    aux_volume: float = law_field(quantity='volume', positive=True,
+                                  design_bounds=(1e-12, math.inf))
+    charge_pressure: float = law_field(quantity='pressure', positive=True, adjustable=True,
+                                       design_bounds=(1e-12, math.inf))
+    reference_length: float = law_field(quantity='distance', minimum=0.0)
+    polytropic_index: float = law_field(1.0, quantity='polytropic_index', positive=True)
+    acts: str = law_field('push', choices=ACTS)
     law: ClassVar[str] = 'pneumatic'
+    has_stiffness: ClassVar[bool] = False
+    is_zero_free_length: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        _check_fields(self, area={'positive': True}, aux_volume={'positive': True},
-                      charge_pressure={'positive': True}, reference_length={'minimum': 0.0},
-                      polytropic_index={'positive': True})
-        if self.acts not in ACTS:
-            raise SpringLawError(
-                f"pneumatic spring acts must be 'push' or 'pull', got {self.acts!r}")
+        _check_fields(self)
 
     def stroke(self, length: np.ndarray) -> np.ndarray:
         """x: the piston travel from ``reference_length`` that expands the gas."""
@@ -254,6 +328,17 @@ SpringLaw = Union[ZeroFreeLength, Linear, ConstantForce, Pneumatic]
 LAWS: dict[str, type] = {
     law.law: law for law in (ZeroFreeLength, Linear, ConstantForce, Pneumatic)
 }
+
+
+def adjustable_law_fields() -> tuple[str, ...]:
+    """The law fields any law lets an ``adjustable`` list name, each once, simplest laws first.
+
+    Laws with fewer fields come first (a stable sort of ``LAWS``): the order the config error
+    message has always listed them in.
+    """
+    laws = sorted(LAWS.values(), key=lambda law: len(fields(law)))
+    names = [item.name for law in laws for item, schema in law_fields(law) if schema.adjustable]
+    return tuple(dict.fromkeys(names))
 
 
 def law_to_dict(law: SpringLaw) -> dict[str, object]:

@@ -134,7 +134,7 @@ def applies(config: BalanceConfig, unknowns: str) -> bool:
 def _default_vary(problem: DesignProblem) -> tuple[Parameter, ...]:
     """Every stiffness and point coordinate of the ZFL / linear point springs."""
     names = [spring.name for spring in problem.springs
-             if spring.law.law in ('zero_free_length', 'linear')]
+             if spring.law.has_stiffness]
     fields = []
     for spring in problem.springs:
         if spring.name not in names:

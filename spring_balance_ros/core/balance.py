@@ -57,7 +57,6 @@ from spring_balance_ros.core.robot import Payload, Robot
 from spring_balance_ros.core.single_pose import plan_single_pose, SinglePosePlan
 from spring_balance_ros.core.split import (
     add_pair_terms, build_split_plan, link_lengths, split_ground_bodies, SplitPlan)
-from spring_balance_ros.core.springs import ZeroFreeLength
 
 DEFAULT_CHUNK = 4096
 _LENGTH_FLOOR = 1e-12
@@ -171,7 +170,7 @@ class BalanceModel:
             raise AttachmentError(str(err)) from err
         self.split_ground_bodies = ground
         lengths = link_lengths(robot, [item for item in self.resolved
-                                       if isinstance(item.spring.law, ZeroFreeLength)],
+                                       if item.spring.law.is_zero_free_length],
                                neutral.origin[0], self.options.link_lengths, ground)
         self.link_length_by_body = lengths
         self.plan: SplitPlan = build_split_plan(robot, self.resolved, lengths, ground)
@@ -256,7 +255,7 @@ class BalanceModel:
             polynomials.add(dot(vector, vector))
         squared_length = slice(first, polynomials.term_count)
 
-        zfl = [isinstance(item.spring.law, ZeroFreeLength) for item in resolved]
+        zfl = [item.spring.law.is_zero_free_length for item in resolved]
         self._zfl_springs = np.flatnonzero(zfl)
         self._other_springs = np.flatnonzero(~np.array(zfl, dtype=bool))
         zfl_moments, other_moments, scatter, other_entry_spring = self._add_moment_terms(

@@ -46,8 +46,8 @@ TOP_LEVEL_KEYS = ('robot', 'workspace', 'payload', 'springs')
 ROBOT_KEYS = ('urdf', 'base_link', 'gravity', 'link_lengths', 'distal_joints', 'tips', 'hold',
               'split_ground')
 PAYLOAD_KEYS = ('link', 'mass', 'com')
-ADJUSTABLE_FIELDS = ('a', 'b', 'alpha_deg', 'beta_deg', 'proximal.point',
-                     'distal.point') + adjustable_law_fields()
+ATTACHMENT_ADJUSTABLE_FIELDS = ('a', 'b', 'alpha_deg', 'beta_deg', 'proximal.point',
+                                'distal.point')
 
 
 @dataclass(frozen=True)
@@ -347,6 +347,7 @@ def _parse_adjustable(fields: _Fields, raw: Any, proximal: Attachment, distal: A
         raise fields.error('adjustable', f'must be a list of field names or rails, got '
                            f'{short_repr(raw)}')
     result: list[str | Rail] = []
+    allowed = ATTACHMENT_ADJUSTABLE_FIELDS + adjustable_law_fields()  # the laws' schemas
     for index, item in enumerate(raw):
         if isinstance(item, Mapping):
             item = _parse_rail(_Fields(fields.source, f'{fields.where}: adjustable[{index}]',
@@ -354,9 +355,9 @@ def _parse_adjustable(fields: _Fields, raw: Any, proximal: Attachment, distal: A
             name = item.field
         elif isinstance(item, str):
             name = item
-            if item not in ADJUSTABLE_FIELDS:
+            if item not in allowed:
                 raise fields.error('adjustable', f'unknown field {short_repr(item)} '
-                                   f'(allowed: {", ".join(ADJUSTABLE_FIELDS)}, or a rail '
+                                   f'(allowed: {", ".join(allowed)}, or a rail '
                                    f'{{field, along, travel}})')
         else:
             raise fields.error(f'adjustable[{index}]', f'must be a field name or a rail '

@@ -49,7 +49,6 @@ import numpy as np
 from spring_balance_ros.core.attachments import ResolvedSpring
 from spring_balance_ros.core.kinematics import dot, PosePolynomials, triple, Vector
 from spring_balance_ros.core.robot import Robot
-from spring_balance_ros.core.springs import ZeroFreeLength
 
 REFERENCE_LENGTH = 1.0  # r of the ground link in pseudo-stiffness, m (Juang et al. 2022: r_1 = 1)
 #: ``robot.split_ground``: 'auto' (the base and the bodies only vertical joints move) or 'base'.
@@ -352,7 +351,7 @@ def _spring_pairs(robot: Robot, item: ResolvedSpring, index: int, first_segment:
 def _exclusion(robot: Robot, item: ResolvedSpring) -> str:
     """Why the split leaves a spring out ('' when it splits it)."""
     spring = item.spring
-    if not isinstance(spring.law, ZeroFreeLength):
+    if not spring.law.is_zero_free_length:
         return f'{spring.law.law} spring: the split applies to ZFL springs'
     prismatic = [robot.model.names[body] for body in item.path[1:] if robot.tree.prismatic[body]]
     if prismatic:

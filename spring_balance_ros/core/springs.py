@@ -111,7 +111,7 @@ class LawField:
 
     @property
     def unit(self) -> str:
-        """The field's unit (``'N/m'``), from its quantity."""
+        """The field's SI unit, e.g. ``'N/m'``, from its quantity."""
         return QUANTITIES[self.quantity].unit
 
     @property

@@ -61,10 +61,10 @@ from spring_balance_ros.core.attachments import Attachment, Spring, spring_path
 from spring_balance_ros.core.config import BalanceConfig
 from spring_balance_ros.core.errors import DesignError
 from spring_balance_ros.core.sampling import WorkspaceSampler
-from spring_balance_ros.core.springs import Linear, ZeroFreeLength
+from spring_balance_ros.core.springs import MIN_STIFFNESS, ZeroFreeLength
 from spring_balance_ros.design.floor import Floor, residual_floor
 from spring_balance_ros.design.parameters import (
-    AXES, bracket_reach, MIN_STIFFNESS, Parameter, ParameterError, resolve_bounds, set_values,
+    AXES, bracket_reach, Parameter, ParameterError, resolve_bounds, set_values,
     values_of)
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.spring_fit import fits_fast, SpringFit
@@ -581,7 +581,7 @@ def _validation_sampler(problem: DesignProblem, samples: int, seed: int) -> Work
 def spring_figures(problem: DesignProblem, springs: Sequence[Spring], positions: np.ndarray
                    ) -> tuple[dict[str, Any], ...]:
     """Per ZFL / linear spring: links, points, stiffness, length and tension range."""
-    chosen = [spring for spring in springs if isinstance(spring.law, (ZeroFreeLength, Linear))]
+    chosen = [spring for spring in springs if spring.law.has_stiffness]
     if not chosen:
         return ()
     parameters = [Parameter(spring.name, 'stiffness') for spring in chosen]

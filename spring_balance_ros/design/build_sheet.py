@@ -43,7 +43,6 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from spring_balance_ros.core.attachments import Spring
-from spring_balance_ros.core.springs import Linear, ZeroFreeLength
 from spring_balance_ros.design.problem import DesignProblem
 
 STIFFNESS_TOLERANCE = 0.05
@@ -100,7 +99,7 @@ class BuildSheet:
 
 
 def _has_stiffness(spring: Spring) -> bool:
-    return isinstance(spring.law, (ZeroFreeLength, Linear))
+    return spring.law.has_stiffness
 
 
 def _scaled(springs: Sequence[Spring], index: int, factor: float) -> tuple[Spring, ...]:
@@ -131,7 +130,7 @@ def build_sheet(problem: DesignProblem, springs: Sequence[Spring] | None = None,
     # a ZFL spring's torque is k times a function of q: r(k (1 + d)) = r(k) - d s_i(q), with
     # s_i from the spring alone; a linear spring's preload is not scaled: its own models
     alone = {index: problem.model([spring]) for index, spring in enumerate(springs)
-             if isinstance(spring.law, ZeroFreeLength)}
+             if spring.law.is_zero_free_length}
     models = {(index, factor): problem.model(_scaled(springs, index, factor))
               for index, factor in variants if index not in alone}
     count = len(springs)

@@ -163,7 +163,7 @@ def default_vary(springs: Sequence[Spring], robot_path_lengths: Mapping[str, int
                  ) -> tuple[Parameter, ...]:
     """The ``a`` of every planar ZFL spring spanning two joints or more."""
     return tuple(Parameter(spring.name, 'a') for spring in springs
-                 if spring.law.law == 'zero_free_length' and spring.proximal.planar
+                 if spring.law.is_zero_free_length and spring.proximal.planar
                  and robot_path_lengths[spring.name] >= 2)
 
 
@@ -175,7 +175,7 @@ def default_dependents(springs: Sequence[Spring], robot_path_lengths: Mapping[st
         if has_stiffness(spring):
             result.append(Parameter(spring.name, 'stiffness'))
     for spring in springs:
-        if (spring.law.law == 'zero_free_length' and spring.distal.planar
+        if (spring.law.is_zero_free_length and spring.distal.planar
                 and robot_path_lengths[spring.name] >= 2):
             result.append(Parameter(spring.name, 'b'))
     return tuple(item for item in result if item not in vary)

@@ -42,7 +42,7 @@ A ``bounds`` mapping overrides them by ``SPRING.FIELD`` or, for every spring, by
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields as dataclass_fields, replace
+from dataclasses import dataclass, replace
 import math
 from typing import Iterable, Mapping, Sequence
 
@@ -52,10 +52,9 @@ from spring_balance_ros.core.attachments import Attachment, Rail, Spring, spring
 from spring_balance_ros.core.balance import BalanceOptions
 from spring_balance_ros.core.errors import SpringBalanceError
 from spring_balance_ros.core.robot import Robot
-from spring_balance_ros.core.springs import Linear, ZeroFreeLength
+from spring_balance_ros.core.springs import (
+    field_schema, law_fields, LAWS, number_fields)
 from spring_balance_ros.core.validation import QUANTITIES, strict_number
-
-MIN_STIFFNESS = 1e-6  # N/m: "positive stiffness"
 ANGLE_BOUNDS_DEG = (-180.0, 180.0)
 ALIASES = {'k': 'stiffness', 'alpha': 'alpha_deg', 'beta': 'beta_deg'}
 MIN_BRACKET_REACH = 0.1  # m: a bracket box is at least +-this about its link origin
@@ -102,12 +101,6 @@ class Parameter:
         return side in ('proximal', 'distal') and axis in AXES
 
 
-def _law_fields(spring: Spring) -> tuple[str, ...]:
-    return tuple(item.name for item in dataclass_fields(spring.law)
-                 if isinstance(getattr(spring.law, item.name), (int, float))
-                 and not isinstance(getattr(spring.law, item.name), bool))
-
-
 def _canonical_fields(spring: Spring, field: str, *, text: str) -> list[str]:
     """The canonical fields ``field`` names on ``spring`` (a point expands to x, y, z)."""
     field = ALIASES.get(field, field)
@@ -129,10 +122,10 @@ def _canonical_fields(spring: Spring, field: str, *, text: str) -> list[str]:
                 return [field]
             raise ParameterError(f'{text}: unknown field {field!r} (use {side}.point or '
                                  f'{side}.x, {side}.y, {side}.z)')
-    if field in _law_fields(spring):
+    if field in number_fields(spring.law):
         return [field]
-    allowed = ', '.join(list(_law_fields(spring)) + ['a', 'alpha_deg', 'b', 'beta_deg',
-                                                     'proximal.point', 'distal.point'])
+    allowed = ', '.join(list(number_fields(spring.law))
+                        + ['a', 'alpha_deg', 'b', 'beta_deg', 'proximal.point', 'distal.point'])
     raise ParameterError(f'{text}: spring {spring.name} ({spring.law.law}) has no field '
                          f'{field!r} (fields: {allowed})')
 
@@ -312,8 +305,6 @@ def default_bounds(robot: Robot, options: BalanceOptions, spring: Spring, field:
     """Bounds of ``field`` on ``spring`` (see the module docstring)."""
     if field.endswith('.rail'):
         return rail_of(spring, field.partition('.')[0]).travel
-    if field == 'stiffness':
-        return (MIN_STIFFNESS, math.inf)
     if field in ('alpha_deg', 'beta_deg'):
         return ANGLE_BOUNDS_DEG
     if field in ('a', 'b'):
@@ -326,11 +317,8 @@ def default_bounds(robot: Robot, options: BalanceOptions, spring: Spring, field:
         reach = _path_reach(robot, options, spring)
         value = get_value(spring, field)
         return (value - reach, value + reach)
-    if field in ('free_length', 'charge_pressure', 'area', 'aux_volume'):
-        return (0.0 if field == 'free_length' else 1e-12, math.inf)
-    if field == 'force':
-        return (0.0, math.inf)
-    return (-math.inf, math.inf)
+    schema = field_schema(spring.law, field)  # a law field: its schema's design bounds
+    return schema.design_bounds if schema is not None else (-math.inf, math.inf)
 
 
 def resolve_bounds(
@@ -388,9 +376,11 @@ def resolve_bounds(
 
 
 #: The quantity (``core.validation.QUANTITIES``) of each field a bound may name.
+#: Law fields: the quantity of their schema (``springs.LawField``), for the adjustable ones.
 BOUND_QUANTITIES = {'a': 'distance', 'b': 'distance', 'alpha_deg': 'angle_deg',
-                    'beta_deg': 'angle_deg', 'stiffness': 'stiffness', 'force': 'force',
-                    'free_length': 'distance', 'preload': 'force', 'charge_pressure': 'pressure',
+                    'beta_deg': 'angle_deg',
+                    **{item.name: schema.quantity for law in LAWS.values()
+                       for item, schema in law_fields(law) if schema.adjustable},
                     'point': 'length', 'x': 'length', 'y': 'length', 'z': 'length'}
 
 
@@ -421,4 +411,5 @@ def parse_bound(text: str) -> tuple[str, tuple[float, float]]:
 
 
 def has_stiffness(spring: Spring) -> bool:
-    return isinstance(spring.law, (ZeroFreeLength, Linear))
+    """Whether the spring's law has a stiffness k (its class's ``has_stiffness`` capability)."""
+    return spring.law.has_stiffness

@@ -48,7 +48,6 @@ from spring_balance_ros.core.balance import BalanceOptions
 from spring_balance_ros.core.errors import SpringBalanceError
 from spring_balance_ros.core.kinematics import Frames
 from spring_balance_ros.core.robot import Robot
-from spring_balance_ros.core.springs import ZeroFreeLength
 from spring_balance_ros.design.parameters import link_length
 
 PARALLEL_TOLERANCE = 1e-9
@@ -174,7 +173,7 @@ class PlanarChain:
 
     def spring_terms(self, spring: Spring) -> dict[Pair, complex]:
         """``k w_s conj(w_t)`` of a ZFL spring for every pair of bodies on its path."""
-        if not isinstance(spring.law, ZeroFreeLength):
+        if not spring.law.is_zero_free_length:
             raise NotPlanarError(f'spring {spring.name} is {spring.law.law}, not zero free length')
         path = self._path(spring)
         origins = self.neutral.origin[0]
@@ -225,7 +224,7 @@ class PlanarChain:
 def exact_chain(robot: Robot, options: BalanceOptions, springs: Sequence[Spring]
                 ) -> PlanarChain | None:
     """The planar chain when the exact equations apply (planar robot, ZFL springs), else None."""
-    if not all(isinstance(spring.law, ZeroFreeLength) for spring in springs):
+    if not all(spring.law.is_zero_free_length for spring in springs):
         return None
     try:
         return PlanarChain.build(robot, options)

@@ -42,7 +42,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from spring_balance_ros.core.attachments import Spring
-from spring_balance_ros.core.springs import Linear, ZeroFreeLength
+from spring_balance_ros.core.springs import number_fields
 from spring_balance_ros.design.parameters import AXES, Parameter, rail_of, values_of
 from spring_balance_ros.design.problem import DesignProblem
 from spring_balance_ros.design.spring_fit import FITTED_FIELDS, SpringFit
@@ -60,11 +60,12 @@ def fits_adjusters(springs: Sequence[Spring], parameters: Sequence[Parameter]) -
     by_name = {spring.name: spring for spring in springs}
     for parameter in parameters:
         spring = by_name[parameter.spring]
-        if not isinstance(spring.law, (ZeroFreeLength, Linear)):
+        if not spring.law.has_stiffness:
             return False
         if not (parameter.is_rail or parameter.field in FITTED_FIELDS):
             return False
-        if parameter.field in ('free_length', 'preload') and not isinstance(spring.law, Linear):
+        if parameter.field not in number_fields(spring.law) and parameter.field in (
+                'free_length', 'preload'):
             return False
     return True
 

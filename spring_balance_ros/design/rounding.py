@@ -48,7 +48,7 @@ import math
 from typing import Mapping, Sequence
 
 from spring_balance_ros.core.attachments import Attachment, Rail, Spring
-from spring_balance_ros.core.springs import Linear, ZeroFreeLength
+from spring_balance_ros.core.springs import Linear
 
 POINT_STEP_M = 1e-4
 STIFFNESS_STEP = 0.1
@@ -143,7 +143,7 @@ def rounded_springs(springs: Sequence[Spring], bounds: Bounds | None = None, *,
     for spring in springs:
         name = spring.name
         law = spring.law
-        if isinstance(law, (ZeroFreeLength, Linear)):
+        if law.has_stiffness:
             # a stiffness below half a step (a spring that carries nothing) is kept
             if round(float(law.stiffness) / STIFFNESS_STEP) > 0:
                 law = replace(law, stiffness=round_within(

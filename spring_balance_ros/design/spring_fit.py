@@ -48,7 +48,7 @@ import numpy as np
 from spring_balance_ros.core.attachments import Spring
 from spring_balance_ros.core.balance import BalanceModel, BalanceOptions
 from spring_balance_ros.core.robot import Robot
-from spring_balance_ros.core.springs import Linear, ZeroFreeLength
+from spring_balance_ros.core.springs import Linear, number_fields
 from spring_balance_ros.design.parameters import AXES, Parameter
 
 FITTED_FIELDS = ('stiffness', 'free_length', 'preload', 'proximal.x', 'proximal.y',
@@ -60,11 +60,12 @@ def fits_fast(springs: Sequence[Spring], parameters: Sequence[Parameter]) -> boo
     by_name = {spring.name: spring for spring in springs}
     for parameter in parameters:
         spring = by_name[parameter.spring]
-        if not isinstance(spring.law, (ZeroFreeLength, Linear)):
+        if not spring.law.has_stiffness:
             return False
         if parameter.field not in FITTED_FIELDS:
             return False
-        if parameter.field in ('free_length', 'preload') and not isinstance(spring.law, Linear):
+        if parameter.field not in number_fields(spring.law) and parameter.field in (
+                'free_length', 'preload'):
             return False
     return True
 

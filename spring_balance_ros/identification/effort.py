@@ -97,7 +97,7 @@ class EffortModel:
         self._mimic = robot.mimic_matrix if robot.has_mimic else None
         resolved = model.resolved
         self.scalable = tuple(item.spring.name for item in resolved
-                              if isinstance(item.spring.law, (ZeroFreeLength, Linear)))
+                              if item.spring.law.has_stiffness)
         self._springs = [(int(item.proximal_body), np.array(item.proximal_local, dtype=float),
                           int(item.distal_body), np.array(item.distal_local, dtype=float),
                           item.spring.law) for item in resolved]

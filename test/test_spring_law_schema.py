@@ -163,7 +163,7 @@ def test_a_new_law_field_is_adjustable_and_the_message_lists_it(with_cubic) -> N
 
 
 def test_the_adjustable_message_is_unchanged() -> None:
-    with pytest.raises(ConfigError, match=r"^<config>: springs\[0\] \(s1\): adjustable: unknown "
+    with pytest.raises(ConfigError, match=r'^<config>: springs\[0\] \(s1\): adjustable: unknown '
                                           r"field 'k' \(allowed: a, b, alpha_deg, beta_deg, "
                                           r'proximal.point, distal.point, stiffness, force, '
                                           r'free_length, preload, charge_pressure, or a rail '

@@ -26,8 +26,8 @@ import pytest
 from spring_balance_ros.core import ConfigError, parse_config
 from spring_balance_ros.core import springs as springs_module
 from spring_balance_ros.core.springs import (
-    _check_fields, ConstantForce, law_field, law_fields, LAWS, Linear, Pneumatic, SpringLawError,
-    ZeroFreeLength)
+    check_law_fields, ConstantForce, law_field, law_fields, LAWS, Linear, Pneumatic,
+    SpringLawError, ZeroFreeLength)
 
 #: The config's fields of each law as docs/config.md lists them (required, optional), by hand.
 DOCUMENTED_FIELDS = {
@@ -103,7 +103,7 @@ class _Cubic:
     is_zero_free_length: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        check_law_fields(self)
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         return self.coefficient * np.asarray(length, dtype=float) ** 3

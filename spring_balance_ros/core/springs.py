@@ -139,7 +139,7 @@ def field_schema(law: object, name: str) -> LawField | None:
     return next((schema for item, schema in law_fields(law) if item.name == name), None)
 
 
-def _check_fields(law: object) -> None:
+def check_law_fields(law: object) -> None:
     """Check and store (as floats) the numeric fields of a frozen law dataclass."""
     kind = type(law).law  # type: ignore[attr-defined]
     for item, schema in law_fields(law):
@@ -164,7 +164,7 @@ class ZeroFreeLength:
     is_zero_free_length: ClassVar[bool] = True
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        check_law_fields(self)
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         return self.stiffness * length
@@ -204,7 +204,7 @@ class Linear:
     is_zero_free_length: ClassVar[bool] = False  # even with F0 = k L0: the split asks the class
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        check_law_fields(self)
 
     @property
     def zero_tension_length(self) -> float:
@@ -235,7 +235,7 @@ class ConstantForce:
     is_zero_free_length: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        check_law_fields(self)
 
     def tension(self, length: np.ndarray) -> np.ndarray:
         return np.full_like(np.asarray(length, dtype=float), self.force)
@@ -290,7 +290,7 @@ class Pneumatic:
     is_zero_free_length: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
-        _check_fields(self)
+        check_law_fields(self)
 
     def stroke(self, length: np.ndarray) -> np.ndarray:
         """x: the piston travel from ``reference_length`` that expands the gas."""

@@ -36,7 +36,8 @@ joint; a terminal link: ``robot.link_lengths`` or twice its centre-of-mass dista
 the reach of the links on the spring's path); angles in [-180, 180] deg; point coordinates
 within the robot's reach of their current value (a re-tune's adjusters: the bracket box
 ``+-B`` about the link origin, ``bracket_reach``, widened to hold the current point); a rail's
-travel; free length and charge pressure positive.
+travel; a law field: the ``design_bounds`` of its schema (``core.springs.LawField``: free
+length >= 0, charge pressure positive, a constant force >= 0).
 A ``bounds`` mapping overrides them by ``SPRING.FIELD`` or, for every spring, by ``FIELD``.
 """
 

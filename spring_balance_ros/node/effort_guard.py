@@ -22,7 +22,8 @@ one at shutdown; with ``hold`` the last command stays.
 
 from __future__ import annotations
 
-from typing import Any
+import time
+from typing import Any, Callable
 
 import numpy as np
 
@@ -123,3 +124,52 @@ class EffortCommandGuard:
         self.publisher.publish(layout.fill(np.zeros(joint_count)))
         self.zeros_published += 1
         return True
+
+
+class StaleCommandTimer:
+    """The node's timer that zeroes a stale command (``EffortCommandGuard.check_stale``).
+
+    It runs every ``guard.check_period_s`` and is created again when a new ``stale_timeout``
+    changes that period.
+
+    Parameters
+    ----------
+    guard
+        The effort command guard it checks.
+    node
+        The rclpy node owning the timer (``create_timer``, ``destroy_timer``).
+    active
+        The active model now (None: no model yet).
+    warn
+        Where the zeroing is said.
+    guarded
+        Wraps the timer callback so that no exception leaves it (the node's ``_guarded``).
+    """
+
+    def __init__(self, guard: EffortCommandGuard, *, node: Any,
+                 active: Callable[[], ActiveModel | None], warn: Callable[[str], None],
+                 guarded: Callable[[str, Callable[[], None]], Callable[[], None]]) -> None:
+        self.guard, self._node, self._active, self._warn = guard, node, active, warn
+        self._callback = guarded('stale_effort_command', self.check)
+        self._timer: Any = None
+        self.restart()
+
+    def restart(self) -> None:
+        """Create the timer again, at the guard's ``check_period_s``."""
+        if self._timer is not None:
+            self._node.destroy_timer(self._timer)
+        self._timer = self._node.create_timer(self.guard.check_period_s, self._callback)
+
+    def configure(self, *, stale_timeout_s: float, on_stale: str) -> None:
+        """Take new settings (``EffortCommandGuard.configure``); restart if the period changed."""
+        if self.guard.configure(stale_timeout_s=stale_timeout_s, on_stale=on_stale):
+            self.restart()
+
+    def check(self) -> None:
+        """The timer's callback: zero a stale command now, and say so."""
+        active = self._active()
+        said = self.guard.check_stale(
+            None if active is None else active.effort_command,
+            0 if active is None else len(active.model.joint_names), time.monotonic())
+        if said is not None:
+            self._warn(said)

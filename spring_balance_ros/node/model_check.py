@@ -148,6 +148,21 @@ class ModelCheck:
         self._pending: Payload | None = None
         self.set_model(model, payload_link)
 
+    @classmethod
+    def follow(cls, check: ModelCheck | None, node: Any, model: BalanceModel,
+               settings: params.NodeSettings, *, qos: Any = 10) -> ModelCheck:
+        """The check of a newly installed ``model``: ``check`` re-set, or a new one if None.
+
+        The node's check follows its model in use; it is created with the first model.
+        """
+        link, check_settings = settings.payload_link or None, ModelCheckSettings.from_settings(
+            settings)
+        if check is None:
+            return cls(node, model, link, check_settings, qos=qos)
+        check.configure(check_settings)
+        check.set_model(model, link)
+        return check
+
     def configure(self, settings: ModelCheckSettings) -> None:
         """Take new settings (a parameter change); the estimates start over if they differ."""
         if settings != self.settings:

@@ -27,14 +27,12 @@ from __future__ import annotations
 import copy
 from pathlib import Path
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rcl_interfaces.msg import SetParametersResult
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.duration import Duration
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos_overriding_options import QoSOverridingOptions
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, String
@@ -47,21 +45,21 @@ from spring_balance_ros.interface.markers import SPRINGS
 from spring_balance_ros.interface.topics import JOINT_STATE_FIELDS
 from spring_balance_ros.node import parameters as params
 from spring_balance_ros.node.diagnostics import BalanceReport, BalanceStatistics
-from spring_balance_ros.node.effort_guard import EffortCommandGuard
+from spring_balance_ros.node.effort_guard import EffortCommandGuard, StaleCommandTimer
 from spring_balance_ros.node.fast_path import JointStateSource
+from spring_balance_ros.node.forwarding import Forwarded
 from spring_balance_ros.node.input_loss import InputLossEstimator
 from spring_balance_ros.node.joint_state_pipeline import JointStatePipeline
 from spring_balance_ros.node.messages import (
     attachments_string, diagnostic_array, SYSTEM_EFFICIENCY_TOPIC)
-from spring_balance_ros.node.model_change import (
-    DescriptionRejected, ParameterRejected, plan_change)
-from spring_balance_ros.node.model_check import ModelCheck, ModelCheckSettings
+from spring_balance_ros.node.model_check import ModelCheck
 from spring_balance_ros.node.model_in_use import ModelInUse
 from spring_balance_ros.node.monitoring import MonitorDecimator, MonitoringSender
+from spring_balance_ros.node.parameter_callback import apply_payload_estimate, ParameterCallback
 from spring_balance_ros.node.qos import (
     JOINT_STATES_QOS, LATCHED_QOS, OUTPUT_QOS, QUIET_PUBLISHER_EVENTS, RETUNE_QOS)
 from spring_balance_ros.node.retune_coordinator import RetuneCoordinator, RetuneRequest
-from spring_balance_ros.node.retuning import RetuneOutcome, RetunePool
+from spring_balance_ros.node.retuning import RetuneOutcome
 from spring_balance_ros.node.spring_markers import SpringMarkerPublisher
 
 NODE_NAME = 'spring_balance'
@@ -148,14 +146,17 @@ class SpringBalanceNode(Node):
                 self._output_publisher(Float64MultiArray, '~/effort_command'),
                 stale_timeout_s=settings.command_stale_timeout_s,
                 on_stale=settings.effort_command_on_stale)
-            self._start_stale_timer()
+            self._stale_timer = StaleCommandTimer(
+                self._effort_guard, node=self, active=lambda: self._pipeline.active,
+                warn=self.get_logger().warning, guarded=self._guarded)
         self._statistics = BalanceStatistics(0, time.monotonic())
         self._pipeline = JointStatePipeline(
             statistics=self._statistics,
             loss=InputLossEstimator(pause_s=settings.stale_timeout_s),
             decimator=MonitorDecimator(settings.monitor_rate_hz), effort_guard=self._effort_guard,
             evaluate_every=settings.evaluate_every, warn=self.get_logger().warning,
-            publish_now=self._publish_monitoring, payload_found=self._apply_payload_estimate)
+            publish_now=self._publish_monitoring,
+            payload_found=lambda payload: apply_payload_estimate(self, payload))
         self._attachments_publisher = self.create_publisher(
             String, '~/attachments', LATCHED_QOS, event_callbacks=QUIET_PUBLISHER_EVENTS)
         self._diagnostics_publisher = self._output_publisher(DiagnosticArray, '/diagnostics')
@@ -195,7 +196,11 @@ class SpringBalanceNode(Node):
             qos_profile=RETUNE_QOS, callback_group=(
                 ReentrantCallbackGroup() if coroutine_services
                 else MutuallyExclusiveCallbackGroup()))
-        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_on_set_parameters_callback(ParameterCallback(
+            values=lambda: params.parameter_values(self), in_use=self._in_use,
+            pipeline=self._pipeline, retunes=self.retunes, stale_timer=self._stale_timer,
+            executor=lambda: self.executor, logger=self.get_logger(),
+            description_source=DESCRIPTION_TOPIC_SOURCE))
 
     def _output_publisher(self, message_type: type, topic: str) -> Any:
         """A volatile output publisher without QoS event handlers (``QUIET_PUBLISHER_EVENTS``)."""
@@ -221,50 +226,23 @@ class SpringBalanceNode(Node):
 
     # -- public API -------------------------------------------------------------------------
 
-    @property
-    def config(self) -> BalanceConfig:
-        """The balance config in use (after a re-tune, with the re-tuned springs)."""
-        return self._in_use.config
-
-    @property
-    def model(self) -> BalanceModel | None:
-        """The model in use (None while waiting for a robot description)."""
-        return self._in_use.model
-
-    @property
-    def payload(self) -> Payload | None:
-        """The payload of the parameters ``payload.*`` (None: no payload)."""
-        return self._in_use.payload
-
-    @property
-    def description_error(self) -> str | None:
-        """Why the latest robot description was rejected (None if it was not)."""
-        return self._in_use.description_error
-
-    @property
-    def messages_received(self) -> int:
-        """Joint states taken since the start (good, bad or skipped)."""
-        return self._statistics.total_received
-
-    @property
-    def last_retune(self) -> RetuneOutcome | None:
-        return self.retunes.last
-
-    @property
-    def retune_running(self) -> bool:
-        return self.retunes.running
-
-    @property
-    def retune_pool(self) -> RetunePool:
-        return self.retunes.pool
-
-    @property
-    def springs_published(self) -> int:
-        return 0 if self.spring_markers is None else self.spring_markers.published
-
-    @property
-    def zero_commands_published(self) -> int:
-        return 0 if self._effort_guard is None else self._effort_guard.zeros_published
+    config = Forwarded('_in_use.config', 'The balance config in use (re-tuned springs after '
+                       'a re-tune).')
+    model = Forwarded('_in_use.model', 'The model in use (None while waiting for a robot '
+                      'description).')
+    payload = Forwarded('_in_use.payload', 'The payload of the parameters payload.* (None: no '
+                        'payload).')
+    description_error = Forwarded('_in_use.description_error', 'Why the latest robot '
+                                  'description was rejected (None if it was not).')
+    messages_received = Forwarded('_statistics.total_received', 'Joint states taken since the '
+                                  'start (good, bad or skipped).')
+    last_retune = Forwarded('retunes.last', 'The latest re-tune outcome (None: none yet).')
+    retune_running = Forwarded('retunes.running', 'Whether a re-tune is running now.')
+    retune_pool = Forwarded('retunes.pool', 'The re-tune worker pool.')
+    springs_published = Forwarded('spring_markers.published', '~/springs messages published.',
+                                  if_none=0)
+    zero_commands_published = Forwarded('_effort_guard.zeros_published', 'Zero effort commands '
+                                        'published (stale input or shutdown).', if_none=0)
 
     def publish_springs(self) -> bool:
         """Publish ``~/springs`` from the latest evaluation (the timer does this); True if sent."""
@@ -331,51 +309,10 @@ class SpringBalanceNode(Node):
 
     def _check_model_installed(self, model: BalanceModel) -> None:
         """The model check follows the model in use (created with the first one)."""
-        settings = self._in_use.settings
-        link = settings.payload_link or None
-        check_settings = ModelCheckSettings.from_settings(settings)
-        check = self._pipeline.model_check
-        if check is None:
-            self._pipeline.model_check = ModelCheck(self, model, link, check_settings,
-                                                    qos=OUTPUT_QOS)
-            return
-        check.configure(check_settings)
-        check.set_model(model, link)
+        self._pipeline.model_check = ModelCheck.follow(
+            self._pipeline.model_check, self, model, self._in_use.settings, qos=OUTPUT_QOS)
 
-    def _apply_payload_estimate(self, payload: Payload) -> None:
-        """``payload_estimation.apply``: set payload.* to a confident estimate, as a user would.
-
-        The parameter change rebuilds the model (the feed-forward includes the payload) and,
-        with ``auto_retune``, re-tunes the springs.
-        """
-        com = [float(value) for value in payload.com]
-        result = self.set_parameters_atomically([
-            Parameter(params.PAYLOAD_LINK, value=payload.link),
-            Parameter(params.PAYLOAD_MASS, value=float(payload.mass)),
-            Parameter(params.PAYLOAD_COM, value=com)])
-        if result.successful:
-            self.get_logger().info(f'payload_estimation.apply: payload {payload.mass:.3f} kg at '
-                                   f'{[round(value, 4) for value in com]} m on {payload.link}')
-        else:
-            self.get_logger().warning(f'payload_estimation.apply: the estimate was refused: '
-                                      f'{result.reason}')
-
-    # -- effort command safety --------------------------------------------------------------
-
-    def _start_stale_timer(self) -> None:
-        if self._stale_timer is not None:
-            self.destroy_timer(self._stale_timer)
-        self._stale_timer = self.create_timer(
-            self._effort_guard.check_period_s,
-            self._guarded('stale_effort_command', self._on_stale_timer))
-
-    def _on_stale_timer(self) -> None:
-        active = self._pipeline.active
-        said = self._effort_guard.check_stale(
-            None if active is None else active.effort_command,
-            0 if active is None else len(active.model.joint_names), time.monotonic())
-        if said is not None:
-            self.get_logger().warning(said)
+    # -- shutdown ---------------------------------------------------------------------------
 
     def destroy_node(self) -> None:
         """Zero the effort command (``on_stale: zero``), end the re-tune worker, destroy."""
@@ -410,40 +347,3 @@ class SpringBalanceNode(Node):
         outcome = self.retunes.run_blocking()
         response.success, response.message = outcome.success, outcome.message
         return response
-
-    # -- parameters -------------------------------------------------------------------------
-
-    def _on_set_parameters(self, parameters: Sequence[Parameter]) -> SetParametersResult:
-        try:
-            self._apply_parameters({parameter.name: parameter.value for parameter in parameters
-                                    if parameter.name in params.SPECS_BY_NAME})
-            return SetParametersResult(successful=True)
-        except ParameterRejected as err:
-            reason = str(err)
-            if isinstance(err, DescriptionRejected):  # shown in diagnostics, as the topic's
-                self._in_use.description_error = err.detail
-        except Exception as err:  # noqa: BLE001
-            reason = f'internal error: {type(err).__name__}: {err}'
-        self.get_logger().warning(f'rejected parameter change: {reason}')
-        return SetParametersResult(successful=False, reason=reason)
-
-    def _apply_parameters(self, changed: dict[str, Any]) -> None:
-        """Validate a change as a whole (``plan_change``; ParameterRejected) and apply it."""
-        if not changed:
-            return
-        model, active = self._in_use, self._pipeline.active
-        plan = plan_change(
-            changed, params.parameter_values(self), config=self.config, active=active,
-            latest=None if active is None else model.latest_positions(active.model),
-            description_text=model.description_text, build_model=model.build)
-        settings = plan.settings
-        self._pipeline.configure(settings)
-        if self._effort_guard is not None and self._effort_guard.configure(
-                stale_timeout_s=settings.command_stale_timeout_s,
-                on_stale=settings.effort_command_on_stale):
-            self._start_stale_timer()
-        payload_changed = model.apply(plan, description_source=DESCRIPTION_TOPIC_SOURCE)
-        if self._pipeline.model_check is not None:
-            self._pipeline.model_check.configure(ModelCheckSettings.from_settings(settings))
-        if payload_changed and settings.auto_retune and self.model is not None:
-            self.retunes.request_auto(self.executor)

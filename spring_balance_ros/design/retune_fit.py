@@ -42,10 +42,9 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from spring_balance_ros.core.attachments import Spring
-from spring_balance_ros.core.springs import number_fields
 from spring_balance_ros.design.parameters import AXES, Parameter, rail_of, values_of
 from spring_balance_ros.design.problem import DesignProblem
-from spring_balance_ros.design.spring_fit import FITTED_FIELDS, SpringFit
+from spring_balance_ros.design.spring_fit import fits_fast, SpringFit
 
 TRAINING_PER_ADJUSTER = 64
 MIN_TRAINING = 256
@@ -56,18 +55,15 @@ RANK_TOLERANCE = 1e-6
 
 
 def fits_adjusters(springs: Sequence[Spring], parameters: Sequence[Parameter]) -> bool:
-    """Whether the fit covers ``parameters``: ZFL / linear springs, points, rails, k, L0, F0."""
+    """Whether the fit covers ``parameters``: rails, and what ``fits_fast`` covers (k, points).
+
+    A rail needs a spring with a stiffness (ZFL or linear); the rest is ``spring_fit``'s rule.
+    """
     by_name = {spring.name: spring for spring in springs}
-    for parameter in parameters:
-        spring = by_name[parameter.spring]
-        if not spring.law.has_stiffness:
-            return False
-        if not (parameter.is_rail or parameter.field in FITTED_FIELDS):
-            return False
-        if parameter.field not in number_fields(spring.law) and parameter.field in (
-                'free_length', 'preload'):
-            return False
-    return True
+    rails = [parameter for parameter in parameters if parameter.is_rail]
+    return (all(by_name[rail.spring].law.has_stiffness for rail in rails)
+            and fits_fast(springs, [parameter for parameter in parameters
+                                    if not parameter.is_rail]))
 
 
 @dataclass(frozen=True)

@@ -38,7 +38,7 @@ import re
 import sys
 import tempfile
 import threading
-from typing import Iterator
+from typing import Callable, Iterator
 
 _LOCK = threading.Lock()
 _STDOUT_LOCK = threading.Lock()
@@ -58,29 +58,15 @@ def capture_fd2() -> Iterator[CapturedText]:
     """Redirect file descriptor 2 into a temporary file inside the block.
 
     One block at a time in the process (descriptor 2 is process-wide). If descriptor 2 cannot be
-    duplicated (it is closed), the block runs without capturing.
+    duplicated (it is closed), the block runs without capturing. What is not a urdfdom message
+    is written back afterwards.
     """
     captured = CapturedText()
-    with _LOCK:
-        try:
-            saved = os.dup(2)
-        except OSError:
+    try:
+        with _redirected(2, _LOCK, lambda: sys.stderr, captured):
             yield captured
-            return
-        try:
-            with tempfile.TemporaryFile(mode='w+b') as sink:
-                _flush_python_stderr()
-                os.dup2(sink.fileno(), 2)
-                try:
-                    yield captured
-                finally:
-                    _flush_python_stderr()
-                    os.dup2(saved, 2)
-                    sink.seek(0)
-                    captured.text = sink.read().decode('utf-8', errors='replace')
-                    _pass_through(captured.text)
-        finally:
-            os.close(saved)
+    finally:
+        _pass_through(captured.text)
 
 
 @contextmanager
@@ -94,23 +80,35 @@ def capture_fd1() -> Iterator[CapturedText]:
     before and after, so text printed earlier is not caught.
     """
     captured = CapturedText()
-    with _STDOUT_LOCK:
+    with _redirected(1, _STDOUT_LOCK, lambda: sys.stdout, captured, limit=1 << 20):
+        yield captured
+
+
+@contextmanager
+def _redirected(fd: int, lock: threading.Lock, stream: Callable[[], object],
+                captured: CapturedText, *, limit: int = -1) -> Iterator[None]:
+    """Point ``fd`` at a temporary file inside the block, one block at a time per ``lock``.
+
+    What was written (up to ``limit`` bytes) goes into ``captured.text``; Python's ``stream()``
+    is flushed on both sides. A closed ``fd`` (``os.dup`` fails) is left alone.
+    """
+    with lock:
         try:
-            saved = os.dup(1)
+            saved = os.dup(fd)
         except OSError:
-            yield captured
+            yield
             return
         try:
             with tempfile.TemporaryFile(mode='w+b') as sink:
-                _flush(sys.stdout)
-                os.dup2(sink.fileno(), 1)
+                _flush(stream())
+                os.dup2(sink.fileno(), fd)
                 try:
-                    yield captured
+                    yield
                 finally:
-                    _flush(sys.stdout)
-                    os.dup2(saved, 1)
+                    _flush(stream())
+                    os.dup2(saved, fd)
                     sink.seek(0)
-                    captured.text = sink.read(1 << 20).decode('utf-8', errors='replace')
+                    captured.text = sink.read(limit).decode('utf-8', errors='replace')
         finally:
             os.close(saved)
 
@@ -134,13 +132,6 @@ def native_summary(text: str, *, limit: int = 160) -> str:
 def _flush(stream: object) -> None:
     try:
         stream.flush()  # type: ignore[attr-defined]
-    except (AttributeError, OSError, ValueError):
-        pass
-
-
-def _flush_python_stderr() -> None:
-    try:
-        sys.stderr.flush()
     except (AttributeError, OSError, ValueError):
         pass
 

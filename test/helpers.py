@@ -205,3 +205,16 @@ def float32(values: Sequence[float]) -> list[float]:
 def tolerance_seen(model: Any, payload: Any, workspace_deg: Any, *, tolerance: Any = None) -> Any:
     """What a re-tune in the worker process is given as ``tolerance`` (``RetuneJob.run``)."""
     return tolerance
+
+
+def refused(result: tuple[int, str, str], *needles: str) -> str:
+    """The one stderr line of a CLI refusal (exit 2, no stdout); it must hold every needle."""
+    code, out, err = result
+    assert code == 2, (code, err)
+    assert out == ''
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    assert 'Traceback' not in err and 'Warning' not in err
+    for needle in needles:
+        assert needle in lines[0], (needle, lines[0])
+    return lines[0]

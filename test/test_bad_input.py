@@ -36,7 +36,8 @@ import numpy as np
 import pytest
 import yaml
 
-from helpers import CONFIG_DIR, joint_xml, link_xml, REPO, robot_xml
+from helpers import (
+    CONFIG_DIR, joint_xml, link_xml, refused as refused_on_one_line, REPO, robot_xml)
 from spring_balance_ros.cli import main
 from spring_balance_ros.core import ConfigError, load_config, ModelError, Robot
 from spring_balance_ros.core.native_stderr import capture_fd2, native_messages
@@ -94,17 +95,9 @@ def urdf_variant(folder: Path, old: str, new: str, *, name: str = 'bad.urdf') ->
 
 
 def refused(result: tuple[int, str, str], *needles: str) -> str:
-    """The one stderr line of a refusal; it must hold every needle."""
-    code, out, err = result
-    assert code == 2, (code, err)
-    assert out == ''
-    lines = err.splitlines()
-    assert len(lines) == 1, err
-    assert 'Traceback' not in err and 'Warning' not in err
-    line = lines[0]
+    """The one stderr line of a refusal of ``report``; it must hold every needle."""
+    line = refused_on_one_line(result, *needles)
     assert line.startswith('spring_balance report: error: ')
-    for needle in needles:
-        assert needle in line, (needle, line)
     return line
 
 

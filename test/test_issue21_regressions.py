@@ -30,25 +30,13 @@ import numpy as np
 import pytest
 import yaml
 
-from helpers import CONFIG_DIR
+from helpers import CONFIG_DIR, refused
 from spring_balance_ros.core.native_stderr import capture_fd1, native_summary
 from spring_balance_ros.core.packages import package_share
 
 URDF = 'juang2022_3dof.urdf'
 ROBOTS = package_share('example-robot-data') / 'robots'
 DEFAULT = str(CONFIG_DIR / 'default.yaml')
-
-
-def refused(result, *needles):
-    code, out, err = result
-    assert code == 2, (code, err)
-    assert out == ''
-    lines = err.splitlines()
-    assert len(lines) == 1, err
-    assert 'Traceback' not in err and 'Warning' not in err
-    for needle in needles:
-        assert needle in lines[0], (needle, lines[0])
-    return lines[0]
 
 
 def urdf_config(folder: Path, old: str, new: str) -> Path:

@@ -190,17 +190,20 @@ def write_config(config: BalanceConfig | None, outputs: Outputs,
 def rounding_effect(problem: DesignProblem, springs: Sequence[Spring], *,
                     bounds: Bounds | None = None, radii: Mapping[str, float] | None = None,
                     step_deg: float | None,
-                    max_configurations: int = REPORT_MAX_CONFIGURATIONS) -> dict[str, Any]:
+                    max_configurations: int = REPORT_MAX_CONFIGURATIONS,
+                    unrounded: BalanceCheck | None = None) -> dict[str, Any]:
     """What rounding ``springs`` as ``write_config`` does changes in the residual.
 
-    The design and its rounded springs are checked over the same workspace sample. Keys:
+    The design and its rounded springs are checked over the same workspace sample
+    (``unrounded``: the design's check on that sample, when the caller has it). Keys:
     ``point_step_m``, ``stiffness_step``, ``max_abs_residual`` (rounded, per joint),
     ``max_abs_residual_unrounded`` and ``peak_residual_change`` (largest rounded minus largest
     unrounded, N m).
     """
     rounded = rounded_springs(springs, bounds, radii=radii)
-    before = problem.check(springs, step_deg=step_deg, max_configurations=max_configurations,
-                           progress=ProgressBar('design before rounding'))
+    before = unrounded or problem.check(
+        springs, step_deg=step_deg, max_configurations=max_configurations,
+        progress=ProgressBar('design before rounding'))
     after = problem.check(rounded, step_deg=step_deg, max_configurations=max_configurations,
                           progress=ProgressBar('rounded design'))
     return {'point_step_m': POINT_STEP_M, 'stiffness_step': STIFFNESS_STEP,

@@ -136,7 +136,7 @@ def _retune(args: argparse.Namespace, config: Any, mass: float, com: list[float]
         progress=ProgressBar('build sheet')).as_dict()
     result['rounding'] = None if args.exact else rounding_effect(
         loaded, retuned.springs, bounds=bounds, step_deg=args.step,
-        max_configurations=args.max_configurations)
+        max_configurations=args.max_configurations, unrounded=check)
     result['plots'] = []
     if args.plot:
         result['plots'] = [torque_plot(loaded, retuned.springs, args, outputs),
